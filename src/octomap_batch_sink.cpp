@@ -31,6 +31,34 @@ namespace arcfilter
       return (static_cast<std::uint64_t> (k[2]) << 32) | (static_cast<std::uint64_t> (k[1]) << 16) | k[0];
     }
 
+    octomap::OcTreeKey
+    unpack (std::uint64_t p)
+    {
+      return octomap::OcTreeKey (static_cast<octomap::key_type> (p), static_cast<octomap::key_type> (p >> 16),
+                                 static_cast<octomap::key_type> (p >> 32));
+    }
+
+    std::uint64_t
+    spread3 (std::uint64_t v)
+    {
+      // Bit i of a 16-bit key goes to bit 3i.
+      v &= 0xFFFF;
+      v = (v | (v << 16)) & 0x0000FF0000FFull;
+      v = (v | (v << 8)) & 0x00F00F00F00Full;
+      v = (v | (v << 4)) & 0x0C30C30C30C3ull;
+      v = (v | (v << 2)) & 0x249249249249ull;
+      return v;
+    }
+
+    // Morton code in OctoMap's child order: bits 3d..3d+2 are computeChildIdx (key, d), so
+    // sorted codes list the tree's leaves depth-first and every subtree is a contiguous run.
+    std::uint64_t
+    treeOrder (const octomap::OcTreeKey &k)
+    {
+      return spread3 (k[0]) | (spread3 (k[1]) << 1) | (spread3 (k[2]) << 2);
+    }
+
+
   }
 
   OctoMapBatchSink::OctoMapBatchSink (double resolution, std::size_t batch_scans)
@@ -40,6 +68,7 @@ namespace arcfilter
       throw std::invalid_argument ("octree resolution must be > 0 m");
     tree_.reset (new octomap::OcTree (resolution));
     setBatchScans (batch_scans);
+    growTable ();
   }
 
   void
@@ -68,42 +97,110 @@ namespace arcfilter
     batch_scans_ = scans;
   }
 
-  OctoMapBatchSink::Slot &
+  inline OctoMapBatchSink::Slot &
   OctoMapBatchSink::slot (std::uint64_t key)
   {
-    if (table_.empty () || 2 * (used_.size () + 1) > table_.size ())
-      growTable ();
     const std::size_t mask = table_.size () - 1;
     std::size_t i = static_cast<std::size_t> ((key * 0x9E3779B97F4A7C15ull) >> 20) & mask;
-    while (true)
+    for (;; i = (i + 1) & mask)
     {
       Slot &s = table_[i];
       if (s.key == key)
         return s;
       if (s.key == kEmpty)
-      {
-        s.key = key;
-        used_.push_back (static_cast<std::uint32_t> (i));
-        return s;
-      }
-      i = (i + 1) & mask;
+        break;
     }
+    table_[i].key = key;
+    used_.push_back (static_cast<std::uint32_t> (i));
+    if (2 * used_.size () <= table_.size ())
+      return table_[i];
+    growTable ();
+    return slot (key);
   }
 
   void
   OctoMapBatchSink::growTable ()
   {
-    std::vector<Slot> old;
+    std::vector<Slot> old (std::max<std::size_t> (1024, table_.size () * 2), Slot ());
     old.swap (table_);
     std::vector<std::uint32_t> old_used;
     old_used.swap (used_);
-    table_.assign (std::max<std::size_t> (1024, old.size () * 2), Slot ());
+    used_.reserve (table_.size () / 2);
     for (const auto i : old_used)
     {
-      const Slot &o = old[i];
-      Slot &n = slot (o.key);
-      n = o;
+      Slot &n = slot (old[i].key);  // cannot grow again: the table is at most a quarter full
+      n = old[i];
     }
+  }
+
+  bool
+  OctoMapBatchSink::saturated (float value, float update) const
+  {
+    return update >= 0 ? value >= tree_->getClampingThresMaxLog () : value <= tree_->getClampingThresMinLog ();
+  }
+
+  // The same result as OcTree::updateNode (key, log_odds, false) called once per update, in any
+  // order, for distinct keys: the same leaf values, the same pruning (a node is pruned when its 8
+  // children end equal; pruning between updates of one batch would only be undone by the next
+  // update below it) and the same inner values (max of the children). But each inner node on the
+  // batch's paths is visited, pruned or refreshed once, not once per update below it, and no
+  // per-update search from the root is needed for OctoMap's early exit.
+  void
+  OctoMapBatchSink::applyBelow (octomap::OcTreeNode *node, bool just_created, unsigned depth, const Update *b,
+                                const Update *e)
+  {
+    const unsigned levels = tree_->getTreeDepth ();
+    if (depth == levels)
+    {
+      if (!saturated (node->getLogOdds (), b->log_odds))
+        tree_->updateNodeLogOdds (node, b->log_odds);
+      return;
+    }
+    if (!just_created && !tree_->nodeHasChildren (node))
+    {
+      // A pruned node: updateNode leaves it alone when every update would stay clamped.
+      bool any = false;
+      for (auto u = b; u != e && !any; ++u)
+        any = !saturated (node->getLogOdds (), u->log_odds);
+      if (!any)
+        return;
+      tree_->expandNode (node);
+    }
+    const unsigned shift = 3 * (levels - 1 - depth);
+    for (auto g = b; g != e;)
+    {
+      const unsigned pos = static_cast<unsigned> (g->order >> shift) & 7u;
+      auto ge = g + 1;
+      while (ge != e && (static_cast<unsigned> (ge->order >> shift) & 7u) == pos)
+        ++ge;
+      bool created = false;
+      if (!tree_->nodeChildExists (node, pos))
+      {
+        tree_->createNodeChild (node, pos);
+        created = true;
+      }
+      applyBelow (tree_->getNodeChild (node, pos), created, depth + 1, g, ge);
+      g = ge;
+    }
+    if (!tree_->pruneNode (node))
+      node->updateOccupancyChildren ();
+  }
+
+  void
+  OctoMapBatchSink::applyUpdates ()
+  {
+    if (updates_.empty ())
+      return;
+    std::sort (updates_.begin (), updates_.end (), [] (const Update &a, const Update &b) { return a.order < b.order; });
+    const Update *b = updates_.data ();
+    const Update *e = b + updates_.size ();
+    if (tree_->getRoot () == nullptr)
+    {
+      tree_->updateNode (b->key, b->log_odds, false);  // creates the root
+      ++b;
+    }
+    if (b != e)
+      applyBelow (tree_->getRoot (), false, 0, b, e);
   }
 
   bool
@@ -113,6 +210,22 @@ namespace arcfilter
     const auto scan = static_cast<std::uint32_t> (origins_.size ());
     origins_.push_back (origin);
     const double max_r2 = max_range_ > 0.0 ? max_range_ * max_range_ : -1.0;
+    // OctoMap's coordToKeyChecked with the same double product, but an inline floor: without
+    // SSE4.1 (no -march here) std::floor is a library call, three per point.
+    const double factor = 1.0 / tree_->getResolution ();
+    const int centre = 1 << (tree_->getTreeDepth () - 1);  // OctoMap's tree_max_val
+    auto toKey = [factor, centre] (float c, octomap::key_type &k) {
+      const double v = factor * static_cast<double> (c);
+      if (!(v > -1e9 && v < 1e9))
+        return false;
+      int t = static_cast<int> (v);
+      t -= v < static_cast<double> (t);
+      t += centre;
+      if (t < 0 || t >= 2 * centre)
+        return false;
+      k = static_cast<octomap::key_type> (t);
+      return true;
+    };
     octomap::OcTreeKey key;
     for (const auto i : kept)
     {
@@ -129,15 +242,12 @@ namespace arcfilter
         }
         continue;
       }
-      if (!tree_->coordToKeyChecked (octomap::point3d (p.x, p.y, p.z), key))
+      if (!toKey (p.x, key[0]) || !toKey (p.y, key[1]) || !toKey (p.z, key[2]))
       {
         ++out_of_range_;
         continue;
       }
       Slot &s = slot (pack (key));
-      s.sx += p.x;
-      s.sy += p.y;
-      s.sz += p.z;
       ++s.n;
       if (raycast_ && s.last_scan != scan)
       {
@@ -160,18 +270,21 @@ namespace arcfilter
     if (pending_scans_ == 0)
       return;
     const auto t0 = Clock::now ();
-    // One update per voxel at the centroid of the batch's points in it (Eq. 8).
+    // One update per voxel at the centroid of the batch's points in it (Eq. 8). The centroid lies
+    // in the voxel (its points' convex hull does), so the update addresses the voxel's own key.
     updates_.clear ();
     updates_.reserve (used_.size ());
+    const float hit = tree_->getProbHitLog ();
     for (const auto i : used_)
     {
       const Slot &s = table_[i];
       if (s.n > 0)
-        updates_.emplace_back (s.key, octomap::point3d (static_cast<float> (s.sx / s.n), static_cast<float> (s.sy / s.n),
-                                                        static_cast<float> (s.sz / s.n)));
+      {
+        const octomap::OcTreeKey k = unpack (s.key);
+        updates_.push_back ({treeOrder (k), k, hit});
+      }
     }
-    std::sort (updates_.begin (), updates_.end (),
-               [] (const auto &a, const auto &b) { return a.first < b.first; });
+    const std::size_t occupied_voxels = updates_.size ();
     last_times_.voxelize_ms = msSince (t0);
 
     const auto t1 = Clock::now ();
@@ -201,14 +314,14 @@ namespace arcfilter
         if (e.cut && tree_->coordToKeyChecked (end, ek) && !occupied (ek))
           free.insert (ek);  // the cut end of a too-long ray is free too
       }
+      const float miss = tree_->getProbMissLog ();
       for (const auto &k : free)
-        tree_->updateNode (k, false);
+        updates_.push_back ({treeOrder (k), k, miss});
     }
-    // Not lazy: each update refreshes only its own root path. A lazy batch would need
+    // Not lazy: each touched inner node is refreshed on the way back up. A lazy batch would need
     // updateInnerOccupancy(), which walks the whole tree, so a flush would cost more as the map grows.
-    for (const auto &u : updates_)
-      tree_->updateNode (u.second, true);
-    occupied_updates_ += updates_.size ();
+    applyUpdates ();
+    occupied_updates_ += occupied_voxels;
     last_times_.update_ms = msSince (t1);
 
     for (const auto i : used_)

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <random>
 
 #include <gtest/gtest.h>
 #include <octomap/AbstractOcTree.h>
@@ -147,4 +148,110 @@ TEST (OctoMapBatchSink, WritesAtomicallyWithoutTouchingTheLiveTree)
   EXPECT_THROW (sink.write ((dir / "nodir" / "map.bt").string ()), std::runtime_error);
   EXPECT_THROW (sink.write (dir.string ()), std::runtime_error);
   fs::remove_all (dir);
+}
+
+namespace
+{
+  // The sink's documented semantics written with plain OctoMap calls, one updateNode per voxel:
+  // per batch, the occupied voxels of the kept points, and (raycast) the voxels on the ray from each
+  // scan's origin to the first point of each of its voxels, minus the occupied ones.
+  class PerVoxelReference
+  {
+    public:
+      PerVoxelReference (double res, bool raycast) : tree (res), raycast_ (raycast) {}
+
+      void
+      addScan (const Cloud &c, const Eigen::Vector3f &o)
+      {
+        for (const auto &p : c)
+        {
+          octomap::OcTreeKey k;
+          if (!tree.coordToKeyChecked (octomap::point3d (p.x, p.y, p.z), k))
+            continue;
+          occupied.insert (k);
+          if (raycast_ && seen.insert (k).second)
+          {
+            octomap::KeyRay ray;
+            if (tree.computeRayKeys (octomap::point3d (o.x (), o.y (), o.z ()), octomap::point3d (p.x, p.y, p.z), ray))
+              free.insert (ray.begin (), ray.end ());
+          }
+        }
+      }
+
+      void
+      flush ()
+      {
+        for (const auto &k : free)
+          if (!occupied.count (k))
+            tree.updateNode (k, false);
+        for (const auto &k : occupied)
+          tree.updateNode (k, true);
+        free.clear ();
+        occupied.clear ();
+      }
+
+      void newScan () { seen.clear (); }
+
+      octomap::OcTree tree;
+
+    private:
+      bool raycast_;
+      octomap::KeySet occupied, free, seen;
+  };
+
+  // Every node of both trees, in iteration order: same shape (pruning), same keys, same values.
+  void
+  expectSameTree (const octomap::OcTree &a, const octomap::OcTree &b)
+  {
+    ASSERT_EQ (a.size (), b.size ());
+    auto ia = a.begin_tree (), ib = b.begin_tree ();
+    std::size_t nodes = 0;
+    for (; ia != a.end_tree () && ib != b.end_tree (); ++ia, ++ib, ++nodes)
+    {
+      ASSERT_EQ (ia.getDepth (), ib.getDepth ()) << nodes;
+      ASSERT_EQ (ia.getKey (), ib.getKey ()) << nodes;
+      ASSERT_EQ (ia->getLogOdds (), ib->getLogOdds ()) << nodes;
+      ASSERT_EQ (ia.isLeaf (), ib.isLeaf ()) << nodes;
+    }
+    EXPECT_TRUE (ia == a.end_tree () && ib == b.end_tree ());
+    EXPECT_EQ (nodes, a.size ());
+  }
+}
+
+TEST (OctoMapBatchSink, OnePassLeavesTheTreeOfOneUpdateNodePerVoxel)
+{
+  // Dense blocks (they saturate and prune), sparse scatter, points on voxel faces, a moving origin,
+  // many batches; with and without ray casting.
+  for (const bool raycast : {false, true})
+  {
+    SCOPED_TRACE (raycast ? "raycast" : "occupied only");
+    const double res = 0.5;
+    OctoMapBatchSink sink (res, 2);
+    sink.setRaycast (raycast);
+    PerVoxelReference ref (res, raycast);
+    std::mt19937 rng (3);
+    std::uniform_real_distribution<float> u (-20.f, 20.f), cell (0.f, 1.f);
+    for (int s = 0; s < 40; ++s)
+    {
+      Cloud c;
+      for (int x = 0; x < 8; ++x)  // a 4 m block seen every scan, filled on half the scans
+        for (int y = 0; y < 8; ++y)
+          for (int z = 0; z < (s % 2 ? 8 : 4); ++z)
+            c.push_back ({4.f + 0.5f * x + 0.5f * cell (rng), 0.5f * y + 0.5f * cell (rng), 0.5f * z, 0.f, 0u});
+      for (int i = 0; i < 300; ++i)
+        c.push_back ({u (rng), u (rng), 0.25f * u (rng), 0.f, 0u});
+      if (s > 10 && s < 20)  // then gone: ray casting clears part of it
+        for (int i = 0; i < 50; ++i)
+          c.push_back ({-8.f + 0.1f * i, -8.f, 2.f, 0.f, 0u});
+      const Eigen::Vector3f o (0.3f * s - 6.f, 1.f, 3.f);
+      ref.newScan ();
+      ref.addScan (c, o);
+      if (sink.addScan (c, all (c), o))
+        ref.flush ();
+    }
+    sink.flush ();
+    ref.flush ();
+    expectSameTree (sink.tree (), ref.tree);
+    EXPECT_GT (sink.tree ().size (), 1000u);
+  }
 }

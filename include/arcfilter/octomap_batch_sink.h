@@ -17,9 +17,10 @@ namespace arcfilter
   /** \brief The persistent map of the paper (Sec. IV-B): an OctoMap fed in batches.
     *
     * Kept points accumulate over a batch of scans (the transient buffer window). flush()
-    * voxelizes them at the tree resolution r_octree, sorts them by voxel key for locality, and
-    * makes one occupied update per voxel at the batch centroid of its points (Eq. 7-8), instead
-    * of one update per point. With setRaycast(true) the free space between each scan's sensor
+    * voxelizes them at the tree resolution r_octree and makes one occupied update per voxel at
+    * the batch centroid of its points (Eq. 7-8), instead of one update per point. The updates are
+    * applied in one depth-first pass over the tree, which leaves the same tree as calling
+    * OcTree::updateNode once per voxel but refreshes each inner node once per batch. With setRaycast(true) the free space between each scan's sensor
     * origin and its voxel centroids is cleared through OctoMap's ray casting; voxels occupied in
     * the batch are never cleared by the same batch.
     *
@@ -32,8 +33,8 @@ namespace arcfilter
       /** \brief Stage times of the last flush(), ms. */
       struct FlushTimes
       {
-        double voxelize_ms = 0.0;  ///< keying, sorting and centroids
-        double update_ms = 0.0;    ///< octree updates (occupied and free) and inner-node refresh
+        double voxelize_ms = 0.0;  ///< one update per occupied voxel
+        double update_ms = 0.0;    ///< ray casting, sorting, octree updates (occupied and free), inner-node refresh
       };
 
       /** \brief A map at \a resolution metres flushed every \a batch_scans scans (>= 1). */
@@ -88,7 +89,6 @@ namespace arcfilter
       struct Slot
       {
         std::uint64_t key = kEmpty;
-        double sx = 0, sy = 0, sz = 0;
         std::uint32_t n = 0;
         std::uint32_t last_scan = ~0u;  // raycast: the last scan that cast a ray to this voxel
       };
@@ -98,9 +98,18 @@ namespace arcfilter
         float x, y, z;
         bool cut;  // a too-long ray cut at max range: free, not occupied
       };
+      struct Update
+      {
+        std::uint64_t order;  // Morton code in the tree's child order
+        octomap::OcTreeKey key;
+        float log_odds;
+      };
       static constexpr std::uint64_t kEmpty = ~0ull;
       Slot &slot (std::uint64_t key);
       void growTable ();
+      bool saturated (float value, float update) const;
+      void applyUpdates ();
+      void applyBelow (octomap::OcTreeNode *node, bool just_created, unsigned depth, const Update *b, const Update *e);
 
       std::unique_ptr<octomap::OcTree> tree_;
       std::size_t batch_scans_;
@@ -109,7 +118,7 @@ namespace arcfilter
       std::vector<Slot> table_;
       std::vector<std::uint32_t> used_;     // indices of the table's filled slots
       std::vector<RayEnd> ray_ends_;
-      std::vector<std::pair<std::uint64_t, octomap::point3d> > updates_;
+      std::vector<Update> updates_;
       std::vector<Eigen::Vector3f> origins_;
       std::size_t pending_scans_ = 0;
       std::uint64_t out_of_range_ = 0;
