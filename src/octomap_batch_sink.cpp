@@ -2,6 +2,7 @@
 #include <arcfilter/impl/mute_stderr.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -9,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
+#include <utility>
 #include <cstdio>
 #include <fcntl.h>
 #include <unistd.h>
@@ -50,12 +52,32 @@ namespace arcfilter
       return v;
     }
 
-    // Morton code in OctoMap's child order: bits 3d..3d+2 are computeChildIdx (key, d), so
-    // sorted codes list the tree's leaves depth-first and every subtree is a contiguous run.
     std::uint64_t
-    treeOrder (const octomap::OcTreeKey &k)
+    compact3 (std::uint64_t v)
     {
-      return spread3 (k[0]) | (spread3 (k[1]) << 1) | (spread3 (k[2]) << 2);
+      v &= 0x249249249249ull;
+      v = (v | (v >> 2)) & 0x0C30C30C30C3ull;
+      v = (v | (v >> 4)) & 0x00F00F00F00Full;
+      v = (v | (v >> 8)) & 0x0000FF0000FFull;
+      v = (v | (v >> 16)) & 0xFFFF;
+      return v;
+    }
+
+    // An update is one integer: the key's Morton code in OctoMap's child order (bits 3d..3d+2 of
+    // the code are computeChildIdx (key, d)) above a free/occupied bit. Sorted updates then list
+    // the tree's leaves depth-first and every subtree is a contiguous run.
+    std::uint64_t
+    update (const octomap::OcTreeKey &k, bool free)
+    {
+      return ((spread3 (k[0]) | (spread3 (k[1]) << 1) | (spread3 (k[2]) << 2)) << 1) | (free ? 1u : 0u);
+    }
+
+    octomap::OcTreeKey
+    keyOf (std::uint64_t update)
+    {
+      const std::uint64_t m = update >> 1;
+      return octomap::OcTreeKey (static_cast<octomap::key_type> (compact3 (m)), static_cast<octomap::key_type> (compact3 (m >> 1)),
+                                 static_cast<octomap::key_type> (compact3 (m >> 2)));
     }
 
 
@@ -97,19 +119,24 @@ namespace arcfilter
     batch_scans_ = scans;
   }
 
+  inline std::size_t
+  OctoMapBatchSink::find (std::uint64_t key) const
+  {
+    // Fibonacci hashing: the product's top bits depend on every bit of x, y and z. (Low product
+    // bits would ignore z, and a column of voxels would share one probe chain.)
+    const std::size_t mask = table_.size () - 1;
+    std::size_t i = static_cast<std::size_t> ((key * 0x9E3779B97F4A7C15ull) >> table_shift_);
+    while (table_[i].key != key && table_[i].key != kEmpty)
+      i = (i + 1) & mask;
+    return i;
+  }
+
   inline OctoMapBatchSink::Slot &
   OctoMapBatchSink::slot (std::uint64_t key)
   {
-    const std::size_t mask = table_.size () - 1;
-    std::size_t i = static_cast<std::size_t> ((key * 0x9E3779B97F4A7C15ull) >> 20) & mask;
-    for (;; i = (i + 1) & mask)
-    {
-      Slot &s = table_[i];
-      if (s.key == key)
-        return s;
-      if (s.key == kEmpty)
-        break;
-    }
+    const std::size_t i = find (key);
+    if (table_[i].key == key)
+      return table_[i];
     table_[i].key = key;
     used_.push_back (static_cast<std::uint32_t> (i));
     if (2 * used_.size () <= table_.size ())
@@ -123,6 +150,9 @@ namespace arcfilter
   {
     std::vector<Slot> old (std::max<std::size_t> (1024, table_.size () * 2), Slot ());
     old.swap (table_);
+    table_shift_ = 64;
+    for (std::size_t n = table_.size (); n > 1; n >>= 1)
+      --table_shift_;
     std::vector<std::uint32_t> old_used;
     old_used.swap (used_);
     used_.reserve (table_.size () / 2);
@@ -131,6 +161,12 @@ namespace arcfilter
       Slot &n = slot (old[i].key);  // cannot grow again: the table is at most a quarter full
       n = old[i];
     }
+  }
+
+  float
+  OctoMapBatchSink::logOdds (std::uint64_t update) const
+  {
+    return update & 1u ? tree_->getProbMissLog () : tree_->getProbHitLog ();
   }
 
   bool
@@ -146,14 +182,14 @@ namespace arcfilter
   // batch's paths is visited, pruned or refreshed once, not once per update below it, and no
   // per-update search from the root is needed for OctoMap's early exit.
   void
-  OctoMapBatchSink::applyBelow (octomap::OcTreeNode *node, bool just_created, unsigned depth, const Update *b,
-                                const Update *e)
+  OctoMapBatchSink::applyBelow (octomap::OcTreeNode *node, bool just_created, unsigned depth, const std::uint64_t *b,
+                                const std::uint64_t *e)
   {
     const unsigned levels = tree_->getTreeDepth ();
     if (depth == levels)
     {
-      if (!saturated (node->getLogOdds (), b->log_odds))
-        tree_->updateNodeLogOdds (node, b->log_odds);
+      if (!saturated (node->getLogOdds (), logOdds (*b)))
+        tree_->updateNodeLogOdds (node, logOdds (*b));
       return;
     }
     if (!just_created && !tree_->nodeHasChildren (node))
@@ -161,17 +197,17 @@ namespace arcfilter
       // A pruned node: updateNode leaves it alone when every update would stay clamped.
       bool any = false;
       for (auto u = b; u != e && !any; ++u)
-        any = !saturated (node->getLogOdds (), u->log_odds);
+        any = !saturated (node->getLogOdds (), logOdds (*u));
       if (!any)
         return;
       tree_->expandNode (node);
     }
-    const unsigned shift = 3 * (levels - 1 - depth);
+    const unsigned shift = 3 * (levels - 1 - depth) + 1;
     for (auto g = b; g != e;)
     {
-      const unsigned pos = static_cast<unsigned> (g->order >> shift) & 7u;
+      const unsigned pos = static_cast<unsigned> (*g >> shift) & 7u;
       auto ge = g + 1;
-      while (ge != e && (static_cast<unsigned> (ge->order >> shift) & 7u) == pos)
+      while (ge != e && (static_cast<unsigned> (*ge >> shift) & 7u) == pos)
         ++ge;
       bool created = false;
       if (!tree_->nodeChildExists (node, pos))
@@ -187,16 +223,41 @@ namespace arcfilter
   }
 
   void
+  OctoMapBatchSink::sortUpdates ()
+  {
+    // LSD radix sort, a byte per pass. A batch's voxels are near each other, so the high bytes of
+    // their codes mostly agree and those passes are skipped.
+    constexpr int kBytes = 7;  // 48-bit Morton code and the free bit
+    std::array<std::array<std::uint32_t, 256>, kBytes> count{};
+    for (const auto u : updates_)
+      for (int b = 0; b < kBytes; ++b)
+        ++count[b][(u >> (8 * b)) & 0xFF];
+    sort_scratch_.resize (updates_.size ());
+    for (int b = 0; b < kBytes; ++b)
+    {
+      auto &c = count[b];
+      if (c[(updates_.front () >> (8 * b)) & 0xFF] == updates_.size ())
+        continue;  // one value in this byte: the pass would not move anything
+      std::uint32_t sum = 0;
+      for (auto &x : c)
+        sum += std::exchange (x, sum);
+      for (const auto u : updates_)
+        sort_scratch_[c[(u >> (8 * b)) & 0xFF]++] = u;
+      updates_.swap (sort_scratch_);
+    }
+  }
+
+  void
   OctoMapBatchSink::applyUpdates ()
   {
     if (updates_.empty ())
       return;
-    std::sort (updates_.begin (), updates_.end (), [] (const Update &a, const Update &b) { return a.order < b.order; });
-    const Update *b = updates_.data ();
-    const Update *e = b + updates_.size ();
+    sortUpdates ();
+    const std::uint64_t *b = updates_.data ();
+    const std::uint64_t *e = b + updates_.size ();
     if (tree_->getRoot () == nullptr)
     {
-      tree_->updateNode (b->key, b->log_odds, false);  // creates the root
+      tree_->updateNode (keyOf (*b), logOdds (*b), false);  // creates the root
       ++b;
     }
     if (b != e)
@@ -214,16 +275,14 @@ namespace arcfilter
     // SSE4.1 (no -march here) std::floor is a library call, three per point.
     const double factor = 1.0 / tree_->getResolution ();
     const int centre = 1 << (tree_->getTreeDepth () - 1);  // OctoMap's tree_max_val
-    auto toKey = [factor, centre] (float c, octomap::key_type &k) {
+    const double lo = -centre, hi = centre;  // floor (v) + centre in [0, 2 centre) iff v in [lo, hi)
+    auto toKey = [factor, centre, lo, hi] (float c, octomap::key_type &k) {
       const double v = factor * static_cast<double> (c);
-      if (!(v > -1e9 && v < 1e9))
+      if (!(v >= lo) | !(v < hi))
         return false;
       int t = static_cast<int> (v);
       t -= v < static_cast<double> (t);
-      t += centre;
-      if (t < 0 || t >= 2 * centre)
-        return false;
-      k = static_cast<octomap::key_type> (t);
+      k = static_cast<octomap::key_type> (t + centre);
       return true;
     };
     octomap::OcTreeKey key;
@@ -248,7 +307,6 @@ namespace arcfilter
         continue;
       }
       Slot &s = slot (pack (key));
-      ++s.n;
       if (raycast_ && s.last_scan != scan)
       {
         // One ray per voxel and scan, to the voxel's first point of that scan.
@@ -274,16 +332,8 @@ namespace arcfilter
     // in the voxel (its points' convex hull does), so the update addresses the voxel's own key.
     updates_.clear ();
     updates_.reserve (used_.size ());
-    const float hit = tree_->getProbHitLog ();
     for (const auto i : used_)
-    {
-      const Slot &s = table_[i];
-      if (s.n > 0)
-      {
-        const octomap::OcTreeKey k = unpack (s.key);
-        updates_.push_back ({treeOrder (k), k, hit});
-      }
-    }
+      updates_.push_back (update (unpack (table_[i].key), false));
     const std::size_t occupied_voxels = updates_.size ();
     last_times_.voxelize_ms = msSince (t0);
 
@@ -295,12 +345,7 @@ namespace arcfilter
       octomap::KeyRay ray;
       auto occupied = [&] (const octomap::OcTreeKey &k) {
         const std::uint64_t pk = pack (k);
-        const std::size_t mask = table_.size () - 1;
-        std::size_t i = static_cast<std::size_t> ((pk * 0x9E3779B97F4A7C15ull) >> 20) & mask;
-        for (; table_[i].key != kEmpty; i = (i + 1) & mask)
-          if (table_[i].key == pk)
-            return table_[i].n > 0;
-        return false;
+        return table_[find (pk)].key == pk;
       };
       for (const auto &e : ray_ends_)
       {
@@ -314,9 +359,8 @@ namespace arcfilter
         if (e.cut && tree_->coordToKeyChecked (end, ek) && !occupied (ek))
           free.insert (ek);  // the cut end of a too-long ray is free too
       }
-      const float miss = tree_->getProbMissLog ();
       for (const auto &k : free)
-        updates_.push_back ({treeOrder (k), k, miss});
+        updates_.push_back (update (k, true));
     }
     // Not lazy: each touched inner node is refreshed on the way back up. A lazy batch would need
     // updateInnerOccupancy(), which walks the whole tree, so a flush would cost more as the map grows.

@@ -83,13 +83,11 @@ namespace arcfilter
       void write (const std::string &path) const;
 
     private:
-      // Per-voxel sums of the open batch, in an open-addressing table reused from batch to batch:
-      // aggregation is O(points) with no per-point allocation, and only the V occupied voxels
-      // are sorted (for locality of the tree updates).
+      // The occupied voxels of the open batch, in an open-addressing table reused from batch to
+      // batch: O(points) with no per-point allocation, and only the V voxels are sorted.
       struct Slot
       {
         std::uint64_t key = kEmpty;
-        std::uint32_t n = 0;
         std::uint32_t last_scan = ~0u;  // raycast: the last scan that cast a ray to this voxel
       };
       struct RayEnd
@@ -98,27 +96,27 @@ namespace arcfilter
         float x, y, z;
         bool cut;  // a too-long ray cut at max range: free, not occupied
       };
-      struct Update
-      {
-        std::uint64_t order;  // Morton code in the tree's child order
-        octomap::OcTreeKey key;
-        float log_odds;
-      };
       static constexpr std::uint64_t kEmpty = ~0ull;
+      std::size_t find (std::uint64_t key) const;
       Slot &slot (std::uint64_t key);
       void growTable ();
+      float logOdds (std::uint64_t update) const;
       bool saturated (float value, float update) const;
+      void sortUpdates ();
       void applyUpdates ();
-      void applyBelow (octomap::OcTreeNode *node, bool just_created, unsigned depth, const Update *b, const Update *e);
+      void applyBelow (octomap::OcTreeNode *node, bool just_created, unsigned depth, const std::uint64_t *b,
+                       const std::uint64_t *e);
 
       std::unique_ptr<octomap::OcTree> tree_;
       std::size_t batch_scans_;
       bool raycast_ = false;
       double max_range_ = -1.0;
       std::vector<Slot> table_;
+      unsigned table_shift_ = 64;           // 64 - log2 (table size)
       std::vector<std::uint32_t> used_;     // indices of the table's filled slots
       std::vector<RayEnd> ray_ends_;
-      std::vector<Update> updates_;
+      std::vector<std::uint64_t> updates_;  // a batch's voxel updates, see update() in the source
+      std::vector<std::uint64_t> sort_scratch_;
       std::vector<Eigen::Vector3f> origins_;
       std::size_t pending_scans_ = 0;
       std::uint64_t out_of_range_ = 0;
