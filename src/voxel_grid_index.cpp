@@ -185,19 +185,13 @@ namespace arcfilter
     detail::parallelFor ((n + kPointsPerBuildTask - 1) / kPointsPerBuildTask, threads, &coordTask, &ctx);
 
     cell_of_.resize (n);
-    std::int32_t lx = 0, ly = 0, lz = 0;
-    std::uint32_t lc = kEmpty;
     for (std::size_t k = 0; k < n; ++k)
     {
-      const std::int32_t cx = coords_[3 * k], cy = coords_[3 * k + 1], cz = coords_[3 * k + 2];
-      // Consecutive points of a scan mostly share a cell: skip the hash then.
-      if (lc == kEmpty || cx != lx || cy != ly || cz != lz)
-      {
-        lc = insertCell (cx, cy, cz);
-        lx = cx; ly = cy; lz = cz;
-      }
-      cell_of_[k] = lc;
-      ++cells_[lc].end;
+      // Every point through the hash: skipping it when a point repeats the previous cell costs a
+      // mispredicted branch whenever a surface straddles a cell face (ground at a cell's z).
+      const std::uint32_t c = insertCell (coords_[3 * k], coords_[3 * k + 1], coords_[3 * k + 2]);
+      cell_of_[k] = c;
+      ++cells_[c].end;
     }
     std::uint32_t offset = 0;
     for (auto &c : cells_)
