@@ -40,6 +40,7 @@ add_library(arcfilter
   src/pcd_parser.cpp
   src/octomap_batch_sink.cpp
   src/pipeline.cpp
+  src/scan_prefetcher.cpp
   src/evaluation.cpp
 )
 add_library(arcfilter::arcfilter ALIAS arcfilter)

@@ -9,6 +9,7 @@
 #include <arcfilter/range_aware_temporal_filter.h>
 #include <arcfilter/ror.h>
 #include <arcfilter/run_metrics.h>
+#include <arcfilter/scan_prefetcher.h>
 #include <arcfilter/stage_timer.h>
 #include <arcfilter/temporal_probabilistic_radius_filter.h>
 
@@ -272,7 +273,14 @@ namespace arcfilter
     m.filter = cfg.filter;
     m.octree_resolution = cfg.octree_resolution;
 
-    auto filter = makeFilter (cfg.filter);
+    // --threads N: one thread reads the next scan while this one is filtered (reading, parsing
+    // and the world transform are about as costly as the filter), N - 1 search. Measured here
+    // this beats giving both threads to the search, whose serial steps leave the second idle.
+    const bool prefetch = cfg.filter.threads > 1;
+    FilterConfig filter_cfg = cfg.filter;
+    if (prefetch)
+      filter_cfg.threads -= 1;
+    auto filter = makeFilter (filter_cfg);
     auto *tprf = dynamic_cast<TemporalProbabilisticRadiusFilter<PointXYZIL> *> (filter.get ());
     const bool batch = tprf && cfg.filter.batch;
     if (!tprf)
@@ -349,10 +357,10 @@ namespace arcfilter
       m.wall_s = std::chrono::duration<double> (Clock::now () - t_run).count ();
     };
 
-    Scan scan;
     pcl::Indices kept;
     std::string last_fields;
     const std::size_t total = reader.size ();
+    ScanPrefetcher source (reader, cfg.world_frame, cfg.skip_bad_files, prefetch);
     try
     {
       while (true)
@@ -363,25 +371,28 @@ namespace arcfilter
           break;
         }
         const auto t_read = Clock::now ();
-        bool got = false;
-        try
-        {
-          got = reader.next (scan);
-        }
-        catch (const InputError &e)
-        {
-          if (!cfg.skip_bad_files)
-            throw;
-          if (warn)
-            warn (std::string (e.what ()) + " (skipped)");
-          reader.skip ();
-          ++m.scans_skipped;
-          if (progress)
-            progress (reader.position (), total);
-          continue;
-        }
-        if (!got)
+        auto item = source.next ();
+        if (item.kind == ScanPrefetcher::Item::Kind::End)
           break;
+        if (item.kind == ScanPrefetcher::Item::Kind::Bad)
+        {
+          try
+          {
+            std::rethrow_exception (item.error);
+          }
+          catch (const InputError &e)
+          {
+            if (!cfg.skip_bad_files)
+              throw;
+            if (warn)
+              warn (std::string (e.what ()) + " (skipped)");
+            ++m.scans_skipped;
+            if (progress)
+              progress (item.position, total);
+            continue;
+          }
+        }
+        Scan &scan = item.scan;
         if (needs_intensity && !scan.has_intensity)
           throw InputError (scan.path, "the " + cfg.filter.type + " filter needs an 'intensity' field, and this file has none");
         {
@@ -395,8 +406,7 @@ namespace arcfilter
         }
         io_ms += msBetween (t_read, Clock::now ());
 
-        auto world = std::make_shared<pcl::PointCloud<PointXYZIL> > ();
-        toWorldFrame (scan, cfg.world_frame, *world);
+        auto world = item.world;
         m.points_in += world->size ();
         m.points_non_finite += scan.non_finite;
         if (world->size () == scan.non_finite)
@@ -435,7 +445,6 @@ namespace arcfilter
         {
           held.push_back (std::move (scan));
           held_world.push_back (world);
-          scan = Scan ();
           if (tprf->isReleased ())
           {
             const auto &rel = tprf->getReleasedIndices ();
@@ -460,7 +469,7 @@ namespace arcfilter
           io_ms += msBetween (t0, Clock::now ());
         }
         if (progress)
-          progress (reader.position (), total);
+          progress (item.position, total);
       }
     }
     catch (...)

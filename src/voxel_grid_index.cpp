@@ -250,30 +250,48 @@ namespace arcfilter
               const unsigned id = static_cast<unsigned> (workers_.size () + 1);
               workers_.emplace_back ([this, id] { loop (id); });
             }
+            const std::uint64_t job = generation_.load () + 1;
             {
               std::lock_guard<std::mutex> lock (m_);
               fn_ = fn;
               ctx_ = ctx;
               n_ = n;
-              next_.store (0);
               participants_ = threads - 1;
-              remaining_.store (threads - 1);
-              generation_.fetch_add (1, std::memory_order_release);
+              done_.store (0);
+              ticket_.store (job << 32, std::memory_order_release);
+              generation_.store (job, std::memory_order_release);
             }
             cv_.notify_all ();
-            work (0);
-            if (spinUntil ([this] { return remaining_.load (std::memory_order_acquire) == 0; }))
+            work (0, job, fn, ctx, n);
+            // Wait for the tasks, not for the workers: a worker that wakes up late finds nothing
+            // left to take and costs this call nothing.
+            if (spinUntil ([&] { return done_.load (std::memory_order_acquire) == n; }))
               return;
             std::unique_lock<std::mutex> lock (m_);
-            done_cv_.wait (lock, [this] { return remaining_.load () == 0; });
+            done_cv_.wait (lock, [&] { return done_.load () == n; });
           }
 
         private:
+          // Tasks are taken from ticket_ = (job << 32) | next task, so a worker still holding an
+          // earlier job's snapshot can never take (or count) a task of a later job.
           void
-          work (unsigned id)
+          work (unsigned id, std::uint64_t job, void (*fn) (void *, std::size_t, unsigned), void *ctx, std::size_t n)
           {
-            for (std::size_t t; (t = next_.fetch_add (1)) < n_;)
-              fn_ (ctx_, t, id);
+            for (;;)
+            {
+              std::uint64_t t = ticket_.load (std::memory_order_acquire);
+              do
+              {
+                if ((t >> 32) != job || (t & 0xFFFFFFFFull) >= n)
+                  return;
+              } while (!ticket_.compare_exchange_weak (t, t + 1, std::memory_order_acq_rel));
+              fn (ctx, static_cast<std::size_t> (t & 0xFFFFFFFFull), id);
+              if (done_.fetch_add (1, std::memory_order_acq_rel) + 1 == n)
+              {
+                std::lock_guard<std::mutex> lock (m_);
+                done_cv_.notify_one ();
+              }
+            }
           }
 
           void
@@ -287,21 +305,22 @@ namespace arcfilter
                 std::unique_lock<std::mutex> lock (m_);
                 cv_.wait (lock, [&] { return generation_.load () != seen; });
               }
+              std::uint64_t job;
+              void (*fn) (void *, std::size_t, unsigned);
+              void *ctx;
+              std::size_t n;
               unsigned participants;
               {
                 // The job's fields were written under m_ before generation_ moved.
                 std::lock_guard<std::mutex> lock (m_);
-                seen = generation_.load ();
+                seen = job = generation_.load ();
+                fn = fn_;
+                ctx = ctx_;
+                n = n_;
                 participants = participants_;
               }
-              if (id > participants)
-                continue;
-              work (id);
-              if (remaining_.fetch_sub (1, std::memory_order_acq_rel) == 1)
-              {
-                std::lock_guard<std::mutex> lock (m_);
-                done_cv_.notify_one ();
-              }
+              if (id <= participants)
+                work (id, job, fn, ctx, n);
             }
           }
 
@@ -312,9 +331,9 @@ namespace arcfilter
           void (*fn_) (void *, std::size_t, unsigned) = nullptr;
           void *ctx_ = nullptr;
           std::size_t n_ = 0;
-          std::atomic<std::size_t> next_{0};
           unsigned participants_ = 0;
-          std::atomic<unsigned> remaining_{0};
+          std::atomic<std::uint64_t> ticket_{0};
+          std::atomic<std::size_t> done_{0};
       };
 
       Pool &

@@ -1,4 +1,5 @@
 #include <arcfilter/pcd_sequence_writer.h>
+#include <arcfilter/scan_prefetcher.h>
 #include <arcfilter/sequence_reader.h>
 
 #include <cmath>
@@ -250,4 +251,80 @@ TEST (PcdSequenceWriter, KeepsEveryFieldAndTheViewpoint)
 
   writeText (d.path / "afile", "x");
   EXPECT_THROW (arcfilter::PcdSequenceWriter (d.path / "afile"), InputError);
+}
+
+TEST (ScanPrefetcher, SameItemsInTheSameOrderReadAheadOrNot)
+{
+  using arcfilter::ScanPrefetcher;
+  using Kind = ScanPrefetcher::Item::Kind;
+  TempDir d;
+  auto c = smallCloud ();
+  std::vector<fs::path> files;
+  for (int i = 0; i < 7; ++i)
+  {
+    const fs::path p = d.path / ("s" + std::to_string (i) + ".pcd");
+    if (i == 2 || i == 5)
+      writeText (p, "");  // bad files
+    else
+    {
+      c.resize (static_cast<std::size_t> (i) + 1, c[0]);
+      pcl::io::savePCDFileBinary (p.string (), c);
+    }
+    files.push_back (p);
+  }
+  for (const bool skip : {true, false})
+  {
+    std::vector<std::string> seen[2];
+    for (const bool background : {false, true})
+    {
+      SequenceReader reader (files);
+      ScanPrefetcher source (reader, false, skip, background, 1);
+      auto &log = seen[background];
+      for (int guard = 0; guard < 20; ++guard)
+      {
+        auto item = source.next ();
+        if (item.kind == Kind::End)
+          break;
+        if (item.kind == Kind::Bad)
+        {
+          try
+          {
+            std::rethrow_exception (item.error);
+          }
+          catch (const InputError &e)
+          {
+            log.push_back (std::string ("bad ") + e.what () + " @" + std::to_string (item.position));
+          }
+          continue;
+        }
+        // The world cloud is the scan moved by its VIEWPOINT pose.
+        const Eigen::Vector3f w = (*item.world)[0].getVector3fMap ();
+        const Eigen::Vector3f expect = c.sensor_orientation_ * Eigen::Vector3f (1.f, 2.f, 3.f) + c.sensor_origin_.head<3> ();
+        EXPECT_LT ((w - expect).norm (), 1e-4f);
+        log.push_back (item.scan.path.filename ().string () + " " + std::to_string (item.world->size ()) + " @" +
+                       std::to_string (item.position));
+      }
+      EXPECT_EQ (source.next ().kind, Kind::End);  // and it stays so
+    }
+    EXPECT_EQ (seen[0], seen[1]) << "skip " << skip;
+    const std::string bad2 = "bad " + (d.path / "s2.pcd").string () + ": empty file (0 bytes)";
+    if (skip)
+    {
+      const std::vector<std::string> expect = {"s0.pcd 1 @1", "s1.pcd 2 @2", bad2 + " @3", "s3.pcd 4 @4", "s4.pcd 5 @5",
+                                               "bad " + (d.path / "s5.pcd").string () + ": empty file (0 bytes) @6",
+                                               "s6.pcd 7 @7"};
+      EXPECT_EQ (seen[0], expect);
+    }
+    else
+    {
+      const std::vector<std::string> expect = {"s0.pcd 1 @1", "s1.pcd 2 @2", bad2 + " @2"};
+      EXPECT_EQ (seen[0], expect);
+    }
+  }
+  // Destroyed while its thread waits for room to put a scan: no hang.
+  SequenceReader reader (files);
+  {
+    ScanPrefetcher source (reader, false, true, true, 1);
+    EXPECT_EQ (source.next ().kind, Kind::Scan);
+  }
 }

@@ -1,0 +1,120 @@
+#include <arcfilter/scan_prefetcher.h>
+
+#include <algorithm>
+
+namespace arcfilter
+{
+  ScanPrefetcher::ScanPrefetcher (SequenceReader &reader, bool points_in_world, bool skip_bad, bool background,
+                                  std::size_t depth)
+    : reader_ (reader), points_in_world_ (points_in_world), skip_bad_ (skip_bad), depth_ (std::max<std::size_t> (depth, 1))
+  {
+    if (background)
+      thread_ = std::thread ([this] { run (); });
+  }
+
+  ScanPrefetcher::~ScanPrefetcher ()
+  {
+    if (!thread_.joinable ())
+      return;
+    {
+      std::lock_guard<std::mutex> lock (m_);
+      stop_ = true;
+    }
+    changed_.notify_all ();
+    thread_.join ();
+  }
+
+  ScanPrefetcher::Item
+  ScanPrefetcher::readOne ()
+  {
+    Item item;
+    try
+    {
+      if (reader_.next (item.scan))
+      {
+        item.kind = Item::Kind::Scan;
+        item.world = std::make_shared<pcl::PointCloud<PointXYZIL> > ();
+        toWorldFrame (item.scan, points_in_world_, *item.world);
+      }
+    }
+    catch (const InputError &)
+    {
+      item = Item ();
+      item.kind = Item::Kind::Bad;
+      item.error = std::current_exception ();
+      if (skip_bad_)
+        reader_.skip ();
+    }
+    catch (...)
+    {
+      item = Item ();
+      item.kind = Item::Kind::Bad;
+      item.error = std::current_exception ();
+    }
+    item.position = reader_.position ();
+    return item;
+  }
+
+  bool
+  ScanPrefetcher::ends (const Item &item) const
+  {
+    if (item.kind == Item::Kind::End)
+      return true;
+    if (item.kind == Item::Kind::Scan)
+      return false;
+    if (!skip_bad_)
+      return true;
+    try
+    {
+      std::rethrow_exception (item.error);
+    }
+    catch (const InputError &)
+    {
+      return false;
+    }
+    catch (...)
+    {
+      return true;
+    }
+  }
+
+  void
+  ScanPrefetcher::run ()
+  {
+    for (;;)
+    {
+      Item item = readOne ();
+      const bool last = ends (item);
+      std::unique_lock<std::mutex> lock (m_);
+      changed_.wait (lock, [this] { return stop_ || queue_.size () < depth_; });
+      if (stop_)
+        return;
+      queue_.push_back (std::move (item));
+      changed_.notify_all ();
+      if (last)
+        return;
+    }
+  }
+
+  ScanPrefetcher::Item
+  ScanPrefetcher::next ()
+  {
+    if (!thread_.joinable ())
+    {
+      if (done_)
+        return Item ();
+      Item item = readOne ();
+      done_ = ends (item);
+      return item;
+    }
+    std::unique_lock<std::mutex> lock (m_);
+    if (done_ && queue_.empty ())
+      return Item ();
+    changed_.wait (lock, [this] { return !queue_.empty (); });
+    Item item = std::move (queue_.front ());
+    queue_.pop_front ();
+    done_ = ends (item);
+    changed_.notify_all ();
+    return item;
+  }
+}
