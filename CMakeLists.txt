@@ -41,6 +41,7 @@ add_library(arcfilter
   src/octomap_batch_sink.cpp
   src/pipeline.cpp
   src/scan_prefetcher.cpp
+  src/ordered_executor.cpp
   src/evaluation.cpp
 )
 add_library(arcfilter::arcfilter ALIAS arcfilter)

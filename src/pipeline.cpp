@@ -12,6 +12,7 @@
 #include <arcfilter/scan_prefetcher.h>
 #include <arcfilter/stage_timer.h>
 #include <arcfilter/temporal_probabilistic_radius_filter.h>
+#include "ordered_executor.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -301,9 +302,10 @@ namespace arcfilter
       writer.reset (new PcdSequenceWriter (cfg.output_dir));
 
     // Batch mode holds the scans of the open batch until the filter releases them.
-    std::deque<Scan> held;
+    std::deque<std::shared_ptr<const Scan> > held;
     std::deque<pcl::PointCloud<PointXYZIL>::Ptr> held_world;
-    double io_ms = 0.0;
+    double io_ms = 0.0;        // waiting for input, on the reading side
+    double io_write_ms = 0.0;  // writing outputs, on the side that applies a scan's effects
     const bool needs_intensity = filterNeedsIntensity (cfg.filter);
 
     auto emit = [&] (const Scan &scan, const pcl::PointCloud<PointXYZIL> &world, const pcl::Indices &kept) {
@@ -312,7 +314,7 @@ namespace arcfilter
       {
         const auto t0 = Clock::now ();
         writer->write (scan, kept);
-        io_ms += msBetween (t0, Clock::now ());
+        io_write_ms += msBetween (t0, Clock::now ());
       }
       const auto t1 = Clock::now ();
       const bool flushed = sink.addScan (world, kept, world.sensor_origin_.head<3> ());
@@ -336,7 +338,7 @@ namespace arcfilter
       {
         const auto &rel = tprf->getReleasedIndices ();
         for (std::size_t j = 0; j < rel.size () && j < held.size (); ++j)
-          emit (held[j], *held_world[j], rel[j]);
+          emit (*held[j], *held_world[j], rel[j]);
         m.timer.endScan ();
       }
       sink.flush ();
@@ -351,9 +353,9 @@ namespace arcfilter
       {
         const auto t0 = Clock::now ();
         sink.write (cfg.map_path);
-        io_ms += msBetween (t0, Clock::now ());
+        io_write_ms += msBetween (t0, Clock::now ());
       }
-      m.io_ms_mean = m.scans ? io_ms / static_cast<double> (m.scans) : 0.0;
+      m.io_ms_mean = m.scans ? (io_ms + io_write_ms) / static_cast<double> (m.scans) : 0.0;
       m.wall_s = std::chrono::duration<double> (Clock::now () - t_run).count ();
     };
 
@@ -361,6 +363,9 @@ namespace arcfilter
     std::string last_fields;
     const std::size_t total = reader.size ();
     ScanPrefetcher source (reader, cfg.world_frame, cfg.skip_bad_files, prefetch);
+    // Everything a filtered scan changes (files, map, metrics, reports) is posted in scan order;
+    // with threads it happens while the next scan is filtered, exactly as it would inline.
+    detail::OrderedExecutor effects (prefetch);
     try
     {
       while (true)
@@ -384,34 +389,31 @@ namespace arcfilter
           {
             if (!cfg.skip_bad_files)
               throw;
-            if (warn)
-              warn (std::string (e.what ()) + " (skipped)");
-            ++m.scans_skipped;
-            if (progress)
-              progress (item.position, total);
+            effects.post ([&, message = std::string (e.what ()) + " (skipped)", position = item.position] {
+              if (warn)
+                warn (message);
+              ++m.scans_skipped;
+              if (progress)
+                progress (position, total);
+            });
             continue;
           }
         }
-        Scan &scan = item.scan;
-        if (needs_intensity && !scan.has_intensity)
-          throw InputError (scan.path, "the " + cfg.filter.type + " filter needs an 'intensity' field, and this file has none");
+        auto scan = std::make_shared<Scan> (std::move (item.scan));
+        if (needs_intensity && !scan->has_intensity)
+          throw InputError (scan->path, "the " + cfg.filter.type + " filter needs an 'intensity' field, and this file has none");
         {
           std::string fields;
-          for (const auto &f : scan.blob->fields)
+          for (const auto &f : scan->blob->fields)
             fields += (fields.empty () ? "" : " ") + f.name;
           if (!last_fields.empty () && fields != last_fields && warn)
-            warn (scan.path.string () + ": fields change from '" + last_fields + "' to '" + fields +
-                  "'; each output keeps its own file's fields");
+            effects.post ([&, message = scan->path.string () + ": fields change from '" + last_fields + "' to '" +
+                                        fields + "'; each output keeps its own file's fields"] { warn (message); });
           last_fields = fields;
         }
         io_ms += msBetween (t_read, Clock::now ());
 
-        auto world = item.world;
-        m.points_in += world->size ();
-        m.points_non_finite += scan.non_finite;
-        if (world->size () == scan.non_finite)
-          ++m.empty_scans;
-
+        const auto world = item.world;
         const auto t_filter = Clock::now ();
         if (filter)
         {
@@ -429,52 +431,85 @@ namespace arcfilter
           }
         }
         const double filter_ms = msBetween (t_filter, Clock::now ());
+        TemporalProbabilisticRadiusFilter<PointXYZIL>::Timings tprf_ms;
         if (tprf)
-        {
-          const auto &t = tprf->getLastTimings ();
-          m.timer.add (Stage::BufferUpdate, t.buffer_update_ms);
-          m.timer.add (Stage::BufferConstruction, t.buffer_construction_ms);
-          m.timer.add (Stage::NeighbourSearch, t.search_ms);
-        }
-        else if (filter)
-          m.timer.add (Stage::NeighbourSearch, filter_ms);
-        m.timer.add (Stage::TotalIteration, filter_ms);
+          tprf_ms = tprf->getLastTimings ();
 
-        const std::string file_name = scan.path.filename ().string ();
+        // What this scan releases: itself (streaming) or, in batch mode, the held batch.
+        std::vector<std::shared_ptr<const Scan> > out_scans;
+        std::vector<pcl::PointCloud<PointXYZIL>::Ptr> out_worlds;
+        std::vector<pcl::Indices> out_kept;
         if (batch)
         {
-          held.push_back (std::move (scan));
+          held.push_back (scan);
           held_world.push_back (world);
           if (tprf->isReleased ())
           {
             const auto &rel = tprf->getReleasedIndices ();
             for (std::size_t j = 0; j < rel.size (); ++j)
-              emit (held[j], *held_world[j], rel[j]);
+            {
+              out_scans.push_back (held[j]);
+              out_worlds.push_back (held_world[j]);
+              out_kept.push_back (rel[j]);
+            }
             held.clear ();
             held_world.clear ();
           }
         }
         else
-          emit (scan, *world, kept);
-
-        if (report)
-          report (m.scans, file_name, world->size (), batch ? -1 : static_cast<long long> (kept.size ()),
-                  m.timer.current ());
-        m.timer.endScan ();
-        ++m.scans;
-        if (cfg.map_every > 0 && m.scans % cfg.map_every == 0 && !cfg.map_path.empty ())
         {
-          const auto t0 = Clock::now ();
-          sink.write (cfg.map_path);
-          io_ms += msBetween (t0, Clock::now ());
+          out_scans.push_back (scan);
+          out_worlds.push_back (world);
+          out_kept.push_back (kept);
         }
-        if (progress)
-          progress (item.position, total);
+
+        effects.post ([&, scan, world, filter_ms, tprf_ms, position = item.position, out_scans = std::move (out_scans),
+                       out_worlds = std::move (out_worlds), out_kept = std::move (out_kept)] {
+          m.points_in += world->size ();
+          m.points_non_finite += scan->non_finite;
+          if (world->size () == scan->non_finite)
+            ++m.empty_scans;
+          if (tprf)
+          {
+            m.timer.add (Stage::BufferUpdate, tprf_ms.buffer_update_ms);
+            m.timer.add (Stage::BufferConstruction, tprf_ms.buffer_construction_ms);
+            m.timer.add (Stage::NeighbourSearch, tprf_ms.search_ms);
+          }
+          else if (filter)
+            m.timer.add (Stage::NeighbourSearch, filter_ms);
+          m.timer.add (Stage::TotalIteration, filter_ms);
+          for (std::size_t j = 0; j < out_scans.size (); ++j)
+            emit (*out_scans[j], *out_worlds[j], out_kept[j]);
+          if (report)
+            report (m.scans, scan->path.filename ().string (), world->size (),
+                    batch ? -1 : static_cast<long long> (out_kept.front ().size ()), m.timer.current ());
+          m.timer.endScan ();
+          ++m.scans;
+          if (cfg.map_every > 0 && m.scans % cfg.map_every == 0 && !cfg.map_path.empty ())
+          {
+            const auto t0 = Clock::now ();
+            sink.write (cfg.map_path);
+            io_write_ms += msBetween (t0, Clock::now ());
+          }
+          if (progress)
+            progress (position, total);
+        });
       }
+      effects.drain ();
     }
     catch (...)
     {
-      // What was processed before the failure still gets a valid map and metrics.
+      // What was processed before the failure still gets a valid map and metrics. A scan's
+      // effects that failed before this error came first: that is the error to report.
+      std::exception_ptr error = std::current_exception ();
+      try
+      {
+        effects.drain ();
+      }
+      catch (...)
+      {
+        error = std::current_exception ();
+      }
       try
       {
         finish ();
@@ -482,7 +517,7 @@ namespace arcfilter
       catch (...)
       {
       }
-      throw;
+      std::rethrow_exception (error);
     }
     finish ();
   }

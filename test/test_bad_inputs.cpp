@@ -287,20 +287,27 @@ TEST_P (BadInput, OneClearLineNoCrashOutputsValid)
 {
   const auto all = cases ();
   const Case &c = all[GetParam ()];
-  Fixture fx;
-  const std::string args = c.setup (fx);
-  const arcfilter_test::Run r = fx.runExe (PCD_FILTER_EXE, args + " -q", c.id == "disk_full" ? "ulimit -f 100;" : "");
-  EXPECT_EQ (r.rc, c.rc) << c.id << ": " << r.err;
-  if (c.message.empty ())
-    EXPECT_EQ (r.err, "") << c.id;
-  else
+  // With 2 threads the next scan is read, and a scan's outputs written, while another is
+  // filtered: every case must end the same way.
+  for (const char *threads : {"1", "2"})
   {
-    EXPECT_EQ (arcfilter_test::countLines (r.err), 1u) << c.id << ": " << r.err;
-    EXPECT_NE (r.err.find (c.message), std::string::npos) << c.id << ": " << r.err;
-    EXPECT_EQ (r.err.rfind ("pcd_filter: ", 0), 0u) << c.id << ": " << r.err;
+    SCOPED_TRACE (std::string ("--threads ") + threads);
+    Fixture fx;
+    const std::string args = c.setup (fx);
+    const arcfilter_test::Run r =
+      fx.runExe (PCD_FILTER_EXE, args + " -q --threads " + threads, c.id == "disk_full" ? "ulimit -f 100;" : "");
+    EXPECT_EQ (r.rc, c.rc) << c.id << ": " << r.err;
+    if (c.message.empty ())
+      EXPECT_EQ (r.err, "") << c.id;
+    else
+    {
+      EXPECT_EQ (arcfilter_test::countLines (r.err), 1u) << c.id << ": " << r.err;
+      EXPECT_NE (r.err.find (c.message), std::string::npos) << c.id << ": " << r.err;
+      EXPECT_EQ (r.err.rfind ("pcd_filter: ", 0), 0u) << c.id << ": " << r.err;
+    }
+    if (c.check)
+      c.check (fx);
   }
-  if (c.check)
-    c.check (fx);
 }
 
 INSTANTIATE_TEST_SUITE_P (Matrix, BadInput, ::testing::Range<std::size_t> (0, cases ().size ()),

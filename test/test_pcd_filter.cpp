@@ -8,6 +8,7 @@
 #include <unistd.h>
 #include <cstdlib>
 #include <filesystem>
+#include <algorithm>
 #include <fstream>
 #include <map>
 #include <random>
@@ -383,13 +384,16 @@ TEST (PcdFilter, SignalsFinishTheScanAndWriteValidOutputs)
   Fixture fx;
   writeSequence (fx.dir / "in", 120);
   for (const int sig : {SIGINT, SIGTERM})
+  for (const char *threads : {"1", "2"})
   {
-    const auto out = fx.dir / ("out" + std::to_string (sig));
-    const auto map = fx.dir / ("map" + std::to_string (sig) + ".bt");
-    const auto metrics = fx.dir / ("m" + std::to_string (sig) + ".json");
+    SCOPED_TRACE (std::string ("--threads ") + threads);
+    const std::string tag = std::to_string (sig) + "t" + threads;
+    const auto out = fx.dir / ("out" + tag);
+    const auto map = fx.dir / ("map" + tag + ".bt");
+    const auto metrics = fx.dir / ("m" + tag + ".json");
     // --raycast makes each scan slow enough to be caught mid-run.
-    const pid_t pid = spawnFilter ({(fx.dir / "in").string (), "--raycast", "--output-dir", out.string (), "--map",
-                                    map.string (), "--metrics", metrics.string ()});
+    const pid_t pid = spawnFilter ({(fx.dir / "in").string (), "--raycast", "--threads", threads, "--output-dir",
+                                    out.string (), "--map", map.string (), "--metrics", metrics.string ()});
     ASSERT_GT (pid, 0);
     // Wait until a few scans are done, then signal.
     for (int i = 0; i < 3000; ++i)
@@ -431,20 +435,45 @@ TEST (PcdFilter, ThreadsGiveIdenticalOutputs)
 {
   Fixture fx;
   writeSequence (fx.dir / "in", 6);
-  for (const char *filter : {"tprf", "ror"})
+  auto bytes = [] (const fs::path &p) {
+    std::ifstream f (p, std::ios::binary);
+    return std::string ((std::istreambuf_iterator<char> (f)), std::istreambuf_iterator<char> ());
+  };
+  int variant = 0;
+  for (const char *filter : {"tprf", "ror", "tprf --batch"})
   {
+    const std::string v = std::to_string (variant++);
     for (const char *t : {"1", "2"})
+    {
+      const fs::path base = fx.dir / (v + "_" + t);
+      fs::create_directories (base);
       ASSERT_EQ (fx.run ((fx.dir / "in").string () + " -q --filter " + filter + " --threads " + t + " --output-dir " +
-                         (fx.dir / (std::string (filter) + t)).string ()).rc, 0);
+                         (base / "out").string () + " --map " + (base / "map.bt").string () + " --timing-csv " +
+                         (base / "t.csv").string ()).rc, 0);
+    }
     for (int s = 0; s < 6; ++s)
     {
       const std::string name = "scan" + std::to_string (s) + ".pcd";
-      std::ifstream a (fx.dir / (std::string (filter) + "1") / name, std::ios::binary);
-      std::ifstream b (fx.dir / (std::string (filter) + "2") / name, std::ios::binary);
-      const std::string sa ((std::istreambuf_iterator<char> (a)), std::istreambuf_iterator<char> ());
-      const std::string sb ((std::istreambuf_iterator<char> (b)), std::istreambuf_iterator<char> ());
+      const std::string sa = bytes (fx.dir / (v + "_1") / "out" / name);
       EXPECT_FALSE (sa.empty ());
-      EXPECT_EQ (sa, sb) << filter << " " << name;
+      EXPECT_EQ (sa, bytes (fx.dir / (v + "_2") / "out" / name)) << filter << " " << name;
     }
+    EXPECT_EQ (bytes (fx.dir / (v + "_1") / "map.bt"), bytes (fx.dir / (v + "_2") / "map.bt")) << filter;
+    // The per-scan report: same scans, files, points and kept counts, in the same order.
+    auto columns = [&] (const fs::path &p) {
+      std::istringstream in (bytes (p));
+      std::string line, out;
+      while (std::getline (in, line))
+      {
+        std::size_t cut = 0;
+        for (int c = 0; c < 4 && cut != std::string::npos; ++c)
+          cut = line.find (',', cut + (c ? 1 : 0));
+        out += line.substr (0, cut) + "\n";
+      }
+      return out;
+    };
+    const std::string report = columns (fx.dir / (v + "_1") / "t.csv");
+    EXPECT_EQ (std::count (report.begin (), report.end (), '\n'), 7) << report;
+    EXPECT_EQ (report, columns (fx.dir / (v + "_2") / "t.csv")) << filter;
   }
 }
