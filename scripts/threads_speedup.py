@@ -1,0 +1,121 @@
+#!/usr/bin/env python3
+"""End-to-end speed-up of pcd_filter --threads 2 over --threads 1, measured in one run.
+
+Simulates an Env 1 flight once (pcd_simulate), then runs pcd_filter on it alternately with
+--threads 1 and --threads 2, REPS times each, in two set-ups: the main job (filtered scans, map
+and metrics written) and the map alone. Wall time is taken around each process. The outputs of
+the two thread counts are compared byte for byte. The machine's speed drifts between runs, so
+the runs alternate and the report gives each pair's ratio and their median.
+
+Writes a Markdown report (default docs/threads.md).
+
+usage: scripts/threads_speedup.py [--build build] [--scans 400] [--reps 7] [--out docs/threads.md]
+"""
+import argparse, datetime, filecmp, os, platform, shutil, statistics, subprocess, sys, tempfile, time
+
+
+def machine():
+    model = ""
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    mem = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30
+    return f"{os.cpu_count()} cores, {model}, {mem:.0f} GiB, {platform.platform()}"
+
+
+def git_rev():
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def timed(cmd):
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def same_tree(a, b):
+    cmp = filecmp.dircmp(a, b)
+    if cmp.left_only or cmp.right_only or cmp.funny_files:
+        return False
+    _, mismatch, errors = filecmp.cmpfiles(a, b, cmp.common_files, shallow=False)
+    return not mismatch and not errors
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--build", default="build")
+    ap.add_argument("--scans", type=int, default=400)
+    ap.add_argument("--reps", type=int, default=7)
+    ap.add_argument("--out", default="docs/threads.md")
+    a = ap.parse_args()
+    sim = os.path.join(a.build, "apps", "pcd_simulate")
+    flt = os.path.join(a.build, "apps", "pcd_filter")
+    for exe in (sim, flt):
+        if not os.access(exe, os.X_OK):
+            sys.exit(f"threads_speedup.py: {exe} not built (cmake --build {a.build})")
+    work = tempfile.mkdtemp(prefix="arcfilter_threads_")
+    try:
+        raw = os.path.join(work, "raw")
+        subprocess.run([sim, "--env", "1", "--seed", "3", "--scans", str(a.scans), "-o", raw, "-q"], check=True)
+        setups = {
+            "main job (filtered scans + map + metrics)": lambda d: ["--output-dir", os.path.join(d, "out"), "--map",
+                                                                     os.path.join(d, "map.bt"), "--metrics",
+                                                                     os.path.join(d, "m.json")],
+            "map only": lambda d: ["--map", os.path.join(d, "map.bt")],
+        }
+        rows = []
+        for name, extra in setups.items():
+            times = {1: [], 2: []}
+            for rep in range(a.reps):
+                for t in (1, 2):
+                    d = os.path.join(work, f"run{t}")
+                    shutil.rmtree(d, ignore_errors=True)
+                    os.makedirs(d)
+                    times[t].append(timed([flt, raw, "-q", "--threads", str(t)] + extra(d)))
+                    print(f"{name}: rep {rep + 1}/{a.reps} threads {t}: {times[t][-1]:.3f} s", file=sys.stderr)
+            d1, d2 = os.path.join(work, "run1"), os.path.join(work, "run2")
+            # The filtered scans and the map; the metrics hold timings and differ by nature.
+            identical = filecmp.cmp(os.path.join(d1, "map.bt"), os.path.join(d2, "map.bt"), shallow=False)
+            if os.path.isdir(os.path.join(d1, "out")):
+                identical = identical and same_tree(os.path.join(d1, "out"), os.path.join(d2, "out"))
+            ratios = [x / y for x, y in zip(times[1], times[2])]
+            rows.append((name, statistics.median(times[1]), statistics.median(times[2]), statistics.median(ratios),
+                         min(ratios), max(ratios), identical))
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+    lines = [
+        "# pcd_filter with two threads",
+        "",
+        f"Command: `python3 scripts/threads_speedup.py --build {a.build} --scans {a.scans} --reps {a.reps}` "
+        f"(git {git_rev()}, {datetime.date.today().isoformat()}). Machine: {machine()}.",
+        f"Input: `pcd_simulate --env 1 --seed 3 --scans {a.scans}`; `pcd_filter` defaults (TPRF r 1.5 m, K 2, M 2, map at 1 m).",
+        "",
+        "With `--threads 2` one thread reads, parses and moves the next scan to the world frame, one",
+        "filters, and the scan's effects (filtered file, map update, metrics, report) run in scan order",
+        "on a third while the next scan is filtered. The runs alternate between 1 and 2 threads; the",
+        "ratio is taken per pair (wall time of 1 thread / 2 threads).",
+        "",
+        "| set-up | 1 thread, median wall (s) | 2 threads, median wall (s) | speed-up, median of pairs | range of pairs | outputs identical |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, w1, w2, r, lo, hi, same in rows:
+        lines.append(f"| {name} | {w1:.3f} | {w2:.3f} | {r:.2f}x | {lo:.2f}-{hi:.2f}x | {'yes' if same else 'NO'} |")
+    lines.append("")
+    with open(a.out, "w") as f:
+        f.write("\n".join(lines))
+    print("\n".join(lines))
+    if not all(row[-1] for row in rows):
+        sys.exit("threads_speedup.py: outputs differ between 1 and 2 threads")
+
+
+if __name__ == "__main__":
+    main()
