@@ -15,23 +15,14 @@ Writes a Markdown report (default docs/long_run.md).
 
 usage: scripts/long_run.py [--build build] [--work DIR] [--out docs/long_run.md] [--loops 10]
 """
-import argparse, csv, datetime, json, os, platform, shutil, statistics, subprocess, sys, tempfile, time
+import argparse, csv, datetime, json, os, shutil, statistics, subprocess, sys, tempfile, time
+
+from script_common import built_tools, machine
 
 def run(cmd):
     t0 = time.time()
     subprocess.run(cmd, check=True)
     return time.time() - t0
-
-def machine():
-    model = ""
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip(); break
-    except OSError:
-        pass
-    mem = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30
-    return f"{os.cpu_count()} cores, {model}, {mem:.0f} GiB, {platform.platform()}"
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -41,11 +32,7 @@ def main():
     ap.add_argument("--scans", type=int, default=1000)
     ap.add_argument("--loops", type=int, default=10)
     a = ap.parse_args()
-    sim = os.path.join(a.build, "apps", "pcd_simulate")
-    flt = os.path.join(a.build, "apps", "pcd_filter")
-    for exe in (sim, flt):
-        if not os.access(exe, os.X_OK):
-            sys.exit(f"long_run.py: {exe} not built (cmake --build {a.build})")
+    sim, flt = built_tools(a.build, ("pcd_simulate", "pcd_filter"), "long_run.py")
     work = a.work or tempfile.mkdtemp(prefix="arcfilter_longrun_")
     os.makedirs(work, exist_ok=True)
     raw = os.path.join(work, "raw")

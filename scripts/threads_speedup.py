@@ -11,20 +11,9 @@ Writes a Markdown report (default docs/threads.md).
 
 usage: scripts/threads_speedup.py [--build build] [--scans 400] [--reps 7] [--out docs/threads.md]
 """
-import argparse, datetime, filecmp, os, platform, shutil, statistics, subprocess, sys, tempfile, time
+import argparse, datetime, filecmp, os, shutil, statistics, subprocess, sys, tempfile, time
 
-
-def machine():
-    model = ""
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    mem = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30
-    return f"{os.cpu_count()} cores, {model}, {mem:.0f} GiB, {platform.platform()}"
+from script_common import built_tools, machine
 
 
 def git_rev():
@@ -56,11 +45,7 @@ def main():
     ap.add_argument("--reps", type=int, default=7)
     ap.add_argument("--out", default="docs/threads.md")
     a = ap.parse_args()
-    sim = os.path.join(a.build, "apps", "pcd_simulate")
-    flt = os.path.join(a.build, "apps", "pcd_filter")
-    for exe in (sim, flt):
-        if not os.access(exe, os.X_OK):
-            sys.exit(f"threads_speedup.py: {exe} not built (cmake --build {a.build})")
+    sim, flt = built_tools(a.build, ("pcd_simulate", "pcd_filter"), "threads_speedup.py")
     work = tempfile.mkdtemp(prefix="arcfilter_threads_")
     try:
         raw = os.path.join(work, "raw")

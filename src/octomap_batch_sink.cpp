@@ -79,8 +79,6 @@ namespace arcfilter
       return octomap::OcTreeKey (static_cast<octomap::key_type> (compact3 (m)), static_cast<octomap::key_type> (compact3 (m >> 1)),
                                  static_cast<octomap::key_type> (compact3 (m >> 2)));
     }
-
-
   }
 
   OctoMapBatchSink::OctoMapBatchSink (double resolution, std::size_t batch_scans)
