@@ -13,7 +13,12 @@ same area). Runs the first 1,000 scans and the whole 10,000 separately and compa
     last 100 scans of each run).
 Writes a Markdown report (default docs/long_run.md).
 
+Then, when bench/long_run_pairs is built, the same comparison without the machine's drift: the
+pipeline's state after 10,000 scans against its state after 1,000, timed on the same scans in
+alternating turns.
+
 usage: scripts/long_run.py [--build build] [--work DIR] [--out docs/long_run.md] [--loops 10]
+                           [--pairs-tool build-bench/bench/long_run_pairs]
 """
 import argparse, csv, datetime, json, os, shutil, statistics, subprocess, sys, tempfile, time
 
@@ -31,6 +36,9 @@ def main():
     ap.add_argument("--out", default="docs/long_run.md")
     ap.add_argument("--scans", type=int, default=1000)
     ap.add_argument("--loops", type=int, default=10)
+    ap.add_argument("--pairs-tool", default="build-bench/bench/long_run_pairs",
+                    help="bench/long_run_pairs.cpp, built with -DARCFILTER_BUILD_BENCHMARKS=ON (skipped when absent)")
+    ap.add_argument("--pair-runs", type=int, default=3)
     a = ap.parse_args()
     sim, flt = built_tools(a.build, ("pcd_simulate", "pcd_filter"), "long_run.py")
     work = a.work or tempfile.mkdtemp(prefix="arcfilter_longrun_")
@@ -113,6 +121,34 @@ def main():
                                                  statistics.median(float(r["total_iteration_ms"]) for r in blk),
                                                  statistics.median(float(r["transient_buffer_update_ms"]) for r in blk)))
     lines.append("")
+    # The drift-free comparison: the state after LONG scans against the state after SHORT, on the
+    # same input scans in alternating turns (see bench/long_run_pairs.cpp).
+    lines += ["## Without the machine's drift", ""]
+    if os.access(a.pairs_tool, os.X_OK):
+        lines += [
+            f"`{a.pairs_tool} RAW {a.scans * a.loops} {a.scans} 400`, {a.pair_runs} runs: two pipelines (the "
+            f"default filter and map sink), one taken to scan {a.scans * a.loops} and one to scan {a.scans}, then "
+            "both fed the same 400 scans in alternating turns, so the machine's speed at any moment is the same "
+            "for both and only their accumulated state differs.",
+            "",
+            f"| run | per-scan ms after {a.scans * a.loops} scans | after {a.scans} scans | ratio of medians | median of per-turn ratios |",
+            "| --- | --- | --- | --- | --- |",
+        ]
+        ratios = []
+        for i in range(a.pair_runs):
+            out = subprocess.run([a.pairs_tool, raw, str(a.scans * a.loops), str(a.scans), "400"], check=True,
+                                 capture_output=True, text=True).stdout
+            line = [l for l in out.splitlines() if l.startswith("result ")][0]
+            v = dict(kv.split("=") for kv in line.split()[1:])
+            t_long, t_short = float(v["long_ms"]), float(v["short_ms"])
+            r_med, r_turn = float(v["ratio_of_medians"]), float(v["median_turn_ratio"])
+            ratios.append(r_med)
+            lines.append(f"| {i + 1} | {t_long:.3f} | {t_short:.3f} | x{r_med:.3f} | x{r_turn:.3f} |")
+        worst = max(ratios, key=lambda r: abs(r - 1))
+        lines += ["", f"Worst ratio x{worst:.3f}: {'within' if abs(worst - 1) <= 0.10 else 'NOT within'} 10 %.", ""]
+    else:
+        lines += [f"{a.pairs_tool} not built (cmake -S . -B build-bench -DARCFILTER_BUILD_BENCHMARKS=ON && "
+                  "cmake --build build-bench --target long_run_pairs); skipped.", ""]
     os.makedirs(os.path.dirname(a.out) or ".", exist_ok=True)
     open(a.out, "w").write("\n".join(lines))
     print("\n".join(lines))
