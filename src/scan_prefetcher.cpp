@@ -25,9 +25,10 @@ namespace arcfilter
   }
 
   ScanPrefetcher::Item
-  ScanPrefetcher::readOne ()
+  ScanPrefetcher::readOne (bool &last)
   {
     Item item;
+    last = false;
     try
     {
       if (reader_.next (item.scan))
@@ -36,6 +37,8 @@ namespace arcfilter
         item.world = std::make_shared<pcl::PointCloud<PointXYZIL> > ();
         toWorldFrame (item.scan, points_in_world_, *item.world);
       }
+      else
+        last = true;
     }
     catch (const InputError &)
     {
@@ -44,38 +47,18 @@ namespace arcfilter
       item.error = std::current_exception ();
       if (skip_bad_)
         reader_.skip ();
+      else
+        last = true;
     }
     catch (...)
     {
       item = Item ();
       item.kind = Item::Kind::Bad;
       item.error = std::current_exception ();
+      last = true;
     }
     item.position = reader_.position ();
     return item;
-  }
-
-  bool
-  ScanPrefetcher::ends (const Item &item) const
-  {
-    if (item.kind == Item::Kind::End)
-      return true;
-    if (item.kind == Item::Kind::Scan)
-      return false;
-    if (!skip_bad_)
-      return true;
-    try
-    {
-      std::rethrow_exception (item.error);
-    }
-    catch (const InputError &)
-    {
-      return false;
-    }
-    catch (...)
-    {
-      return true;
-    }
   }
 
   void
@@ -83,13 +66,13 @@ namespace arcfilter
   {
     for (;;)
     {
-      Item item = readOne ();
-      const bool last = ends (item);
+      bool last;
+      Item item = readOne (last);
       std::unique_lock<std::mutex> lock (m_);
       changed_.wait (lock, [this] { return stop_ || queue_.size () < depth_; });
       if (stop_)
         return;
-      queue_.push_back (std::move (item));
+      queue_.push_back ({std::move (item), last});
       changed_.notify_all ();
       if (last)
         return;
@@ -103,17 +86,15 @@ namespace arcfilter
     {
       if (done_)
         return Item ();
-      Item item = readOne ();
-      done_ = ends (item);
-      return item;
+      return readOne (done_);
     }
     std::unique_lock<std::mutex> lock (m_);
     if (done_ && queue_.empty ())
       return Item ();
     changed_.wait (lock, [this] { return !queue_.empty (); });
-    Item item = std::move (queue_.front ());
+    Item item = std::move (queue_.front ().first);
+    done_ = queue_.front ().second;
     queue_.pop_front ();
-    done_ = ends (item);
     changed_.notify_all ();
     return item;
   }

@@ -20,9 +20,10 @@ namespace arcfilter
     * voxelizes them at the tree resolution r_octree and makes one occupied update per voxel at
     * the batch centroid of its points (Eq. 7-8), instead of one update per point. The updates are
     * applied in one depth-first pass over the tree, which leaves the same tree as calling
-    * OcTree::updateNode once per voxel but refreshes each inner node once per batch. With setRaycast(true) the free space between each scan's sensor
-    * origin and its voxel centroids is cleared through OctoMap's ray casting; voxels occupied in
-    * the batch are never cleared by the same batch.
+    * OcTree::updateNode once per voxel but refreshes each inner node once per batch. With
+    * setRaycast(true) the free space between each scan's sensor origin and its voxel centroids is
+    * cleared through OctoMap's ray casting; voxels occupied in the batch are never cleared by the
+    * same batch.
     *
     * A point outside the octree's addressable range (about +-32768 r_octree) is counted in
     * outOfRange() and dropped, never inserted.

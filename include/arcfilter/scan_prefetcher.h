@@ -6,6 +6,7 @@
 #include <exception>
 #include <mutex>
 #include <thread>
+#include <utility>
 
 #include <pcl/point_cloud.h>
 
@@ -47,8 +48,8 @@ namespace arcfilter
       Item next ();
 
     private:
-      Item readOne ();
-      bool ends (const Item &item) const;
+      // The next item; \a last: nothing follows it (the end, or a bad file that stops the run).
+      Item readOne (bool &last);
       void run ();
 
       SequenceReader &reader_;
@@ -57,7 +58,7 @@ namespace arcfilter
       bool done_ = false;  // the item that ends the sequence was produced
       std::mutex m_;
       std::condition_variable changed_;
-      std::deque<Item> queue_;
+      std::deque<std::pair<Item, bool> > queue_;  // items read ahead, each with readOne's last
       bool stop_ = false;
       std::thread thread_;
   };
