@@ -550,7 +550,57 @@ namespace arcfilter
         }
       };
 
-      /** Scan one x-sorted range for the K best; true when settled. */
+      /** KBest for K = 2, the paper's default, with both distances in registers. */
+      struct KBest2
+      {
+        float best[2];
+        int count = 0;
+        double bound, lo;
+        bool accepted = false;
+
+        KBest2 (double b, double l) : bound (b), lo (l) {}
+
+        inline bool
+        offer (float d)
+        {
+          if (!(static_cast<double> (d) <= bound))
+            return false;
+          if (count == 0)
+          {
+            best[0] = d;
+            count = 1;
+            return false;
+          }
+          if (count == 1)
+          {
+            count = 2;
+            if (best[0] > d)
+            {
+              best[1] = best[0];
+              best[0] = d;
+            }
+            else
+              best[1] = d;
+          }
+          else
+          {
+            if (!(d < best[1]))
+              return false;
+            if (best[0] > d)
+            {
+              best[1] = best[0];
+              best[0] = d;
+            }
+            else
+              best[1] = d;
+          }
+          bound = best[1];
+          if (bound <= lo)
+            accepted = true;
+          return accepted;
+        }
+      };
+
       inline std::uint32_t
       lowerBound (const Range &r, float qx)
       {
@@ -571,17 +621,17 @@ namespace arcfilter
         return c;
       }
 
-      inline bool
-      scanRange (const Range &r, std::uint32_t pos, float qx, float qy, float qz, std::uint32_t skip_id, KBest &kb)
+      /** Scan one x-sorted range outwards from \a pos for the K best; true when settled. In the
+        * query's own range \a pos is the query itself, which is skipped by position. */
+      template <typename KB> inline bool
+      scanRange (const Range &r, std::uint32_t pos, float qx, float qy, float qz, KB &kb)
       {
         const float *x = r.x;
-        for (std::uint32_t j = pos; j < r.end; ++j)
+        for (std::uint32_t j = pos + (r.self ? 1u : 0u); j < r.end; ++j)
         {
           const float dx = qx - x[j];
           if (static_cast<double> (dx * dx) > kb.bound)
             break;
-          if (r.self && r.id[j] == skip_id)
-            continue;
           if (kb.offer (sqDist (qx, qy, qz, x[j], r.y[j], r.z[j])))
             return true;
         }
@@ -591,8 +641,6 @@ namespace arcfilter
           const float dx = qx - x[j];
           if (static_cast<double> (dx * dx) > kb.bound)
             break;
-          if (r.self && r.id[j] == skip_id)
-            continue;
           if (kb.offer (sqDist (qx, qy, qz, x[j], r.y[j], r.z[j])))
             return true;
         }
@@ -601,17 +649,14 @@ namespace arcfilter
 
       /** Radius count in one range; true when k reached. */
       inline bool
-      countRange (const Range &r, std::uint32_t pos, float qx, float qy, float qz, std::uint32_t skip_id, double r2,
-                  int k, int &count)
+      countRange (const Range &r, std::uint32_t pos, float qx, float qy, float qz, double r2, int k, int &count)
       {
         const float *x = r.x;
-        for (std::uint32_t j = pos; j < r.end; ++j)
+        for (std::uint32_t j = pos + (r.self ? 1u : 0u); j < r.end; ++j)
         {
           const float dx = qx - x[j];
           if (static_cast<double> (dx * dx) > r2)
             break;
-          if (r.self && r.id[j] == skip_id)
-            continue;
           if (!(r2 < static_cast<double> (sqDist (qx, qy, qz, x[j], r.y[j], r.z[j]))) && ++count >= k)
             return true;
         }
@@ -621,8 +666,6 @@ namespace arcfilter
           const float dx = qx - x[j];
           if (static_cast<double> (dx * dx) > r2)
             break;
-          if (r.self && r.id[j] == skip_id)
-            continue;
           if (!(r2 < static_cast<double> (sqDist (qx, qy, qz, x[j], r.y[j], r.z[j]))) && ++count >= k)
             return true;
         }
@@ -711,10 +754,23 @@ namespace arcfilter
         std::uint8_t *out;  // by position in the grid: each task writes its own contiguous cells
       };
 
-      void
-      tprfTask (void *vctx, std::size_t task, unsigned)
+      template <typename KB> KB makeKBest (float *best, int k, double bound, double lo);
+
+      template <> inline KBest
+      makeKBest<KBest> (float *best, int k, double bound, double lo)
       {
-        const auto &ctx = *static_cast<const TprfCtx *> (vctx);
+        return KBest{best, k, 0, bound, lo, false};
+      }
+
+      template <> inline KBest2
+      makeKBest<KBest2> (float *, int, double bound, double lo)
+      {
+        return KBest2 (bound, lo);
+      }
+
+      template <typename KB> void
+      tprfCells (const TprfCtx &ctx, std::size_t task)
+      {
         const auto &grids = *ctx.grids;
         const VoxelGridIndex &qg = *grids[ctx.query_grid];
         const TprfRule &rule = *ctx.rule;
@@ -746,7 +802,7 @@ namespace arcfilter
               continue;
             }
             const int bin = std::min (TprfRule::kBins - 1, static_cast<int> (h * TprfRule::kBins));
-            KBest kb{s.best.data (), k, 0, rule.hi (bin), rule.lo (bin), false};
+            KB kb = makeKBest<KB> (s.best.data (), k, rule.hi (bin), rule.lo (bin));
             const float q[3] = {qg.x ()[t], qg.y ()[t], qg.z ()[t]};
             if (kb.bound <= covered2)
             {
@@ -760,7 +816,7 @@ namespace arcfilter
               for (std::size_t ri = 0; ri < n_own && !settled; ++ri)
               {
                 auto &r = s.ranges[ri];
-                settled = scanRange (r, r.self ? t : advance (r, q[0]), q[0], q[1], q[2], id, kb);
+                settled = scanRange (r, r.self ? t : advance (r, q[0]), q[0], q[1], q[2], kb);
               }
               if (!settled)
               {
@@ -777,7 +833,7 @@ namespace arcfilter
                   auto &r = s.ranges[ri];
                   if (gaps.lb2 (r) > kb.bound)
                     continue;
-                  if (scanRange (r, advance (r, q[0]), q[0], q[1], q[2], id, kb))
+                  if (scanRange (r, advance (r, q[0]), q[0], q[1], q[2], kb))
                     break;
                 }
               }
@@ -800,7 +856,7 @@ namespace arcfilter
                   if (gapLb2 (q, c, o, cell) > kb.bound)
                     continue;
                 }
-                if (scanRange (r, lowerBound (r, q[0]), q[0], q[1], q[2], id, kb))
+                if (scanRange (r, r.self ? t : lowerBound (r, q[0]), q[0], q[1], q[2], kb))
                   break;
               }
             }
@@ -815,6 +871,16 @@ namespace arcfilter
             ctx.out[t] = keep ? 1 : 0;
           }
         }
+      }
+
+      void
+      tprfTask (void *vctx, std::size_t task, unsigned)
+      {
+        const auto &ctx = *static_cast<const TprfCtx *> (vctx);
+        if (ctx.rule->k () == 2)
+          tprfCells<KBest2> (ctx, task);
+        else
+          tprfCells<KBest> (ctx, task);
       }
 
       struct RadiusCtx
@@ -858,7 +924,7 @@ namespace arcfilter
             for (std::size_t ri = 0; ri < n_own && !done; ++ri)
             {
               auto &r = s.ranges[ri];
-              done = countRange (r, r.self ? t : advance (r, q[0]), q[0], q[1], q[2], id, r2, ctx.k, count);
+              done = countRange (r, r.self ? t : advance (r, q[0]), q[0], q[1], q[2], r2, ctx.k, count);
             }
             if (!done)
             {
@@ -874,7 +940,7 @@ namespace arcfilter
                 auto &r = s.ranges[ri];
                 if (gaps.lb2 (r) > r2)
                   continue;
-                done = countRange (r, advance (r, q[0]), q[0], q[1], q[2], id, r2, ctx.k, count);
+                done = countRange (r, advance (r, q[0]), q[0], q[1], q[2], r2, ctx.k, count);
               }
             }
             ctx.out[t] = done ? 1 : 0;
