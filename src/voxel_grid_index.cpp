@@ -30,7 +30,7 @@ namespace arcfilter
   void
   VoxelGridIndex::clear ()
   {
-    x_.clear (); y_.clear (); z_.clear (); id_.clear (); cells_.clear ();
+    x_.clear (); y_.clear (); z_.clear (); id_.clear (); oct_.clear (); cells_.clear (); oct_count_.clear ();
     std::fill (table_.begin (), table_.end (), Slot{0, 0, 0, kEmpty});
   }
 
@@ -152,6 +152,11 @@ namespace arcfilter
       }
       else
         std::sort (b, e);
+      // The octant from u - c, which is exact: the octant boxes tile the cell exactly, so two
+      // points of one octant are at most half a cell apart per axis. u - c is outside [0, 1)
+      // only where coord() clamped, and such points get no octant.
+      const double c0[3] = {static_cast<double> (c.cx), static_cast<double> (c.cy), static_cast<double> (c.cz)};
+      std::uint32_t count[kNoOctant + 1] = {};
       for (std::uint32_t t = c.begin; t < c.end; ++t)
       {
         const auto k = static_cast<std::uint32_t> (g.order_[t]);
@@ -159,7 +164,19 @@ namespace arcfilter
         const float *p = ctx.base + static_cast<std::size_t> (id) * ctx.stride;
         g.x_[t] = p[0]; g.y_[t] = p[1]; g.z_[t] = p[2];
         g.id_[t] = id;
+        unsigned oct = 0;
+        bool inside = true;
+        for (int a = 0; a < 3; ++a)
+        {
+          const double f = static_cast<double> (p[a]) * g.inv_ - c0[a];
+          oct |= static_cast<unsigned> (f >= 0.5) << a;
+          inside &= (f >= 0.0) & (f < 1.0);
+        }
+        oct = inside ? oct : kNoOctant;
+        g.oct_[t] = static_cast<std::uint8_t> (oct);
+        ++count[oct];
       }
+      std::copy (count, count + 8, g.oct_count_.begin () + 8 * ci);
     }
   }
 
@@ -208,7 +225,8 @@ namespace arcfilter
       const std::uint32_t id = ids ? ids[k] : static_cast<std::uint32_t> (k);
       order_[c.end++] = (static_cast<std::uint64_t> (orderedBits (base[static_cast<std::size_t> (id) * stride])) << 32) | k;
     }
-    x_.resize (n); y_.resize (n); z_.resize (n); id_.resize (n);
+    x_.resize (n); y_.resize (n); z_.resize (n); id_.resize (n); oct_.resize (n);
+    oct_count_.resize (8 * cells_.size ());
     detail::parallelFor ((cells_.size () + kCellsPerBuildTask - 1) / kCellsPerBuildTask, threads, &cellTask, &ctx);
   }
 
@@ -458,7 +476,36 @@ namespace arcfilter
         std::int8_t ox, oy, oz;
         bool self;  // the query's own grid and cell
         std::uint32_t cursor;  // lower bound of the current query's x (queries come in x order)
+        const std::uint32_t *octs;  // the cell's octant counts
       };
+
+      /** A bound on the float squared distance of two points in one octant of a cell: half a
+        * cell per axis, with room for the rounding of the octant boxes and of the float sum. */
+      inline double
+      octantReach2 (double cell)
+      {
+        return 0.75 * cell * cell * (1.0 + 1e-5);
+      }
+
+      /** Points of the query's octant of its cell, summed over the own-cell ranges. */
+      inline void
+      octantTotals (const std::vector<Range> &ranges, std::size_t n_own, std::uint32_t total[8])
+      {
+        std::fill (total, total + 8, 0u);
+        for (std::size_t ri = 0; ri < n_own; ++ri)
+          for (int o = 0; o < 8; ++o)
+            total[o] += ranges[ri].octs[o];
+      }
+
+      /** True when every grid has the query grid's cells, so cells of equal coordinates coincide. */
+      inline bool
+      sameCells (const std::vector<const VoxelGridIndex *> &grids, double cell)
+      {
+        for (const auto *g : grids)
+          if (g->cellSize () != cell)
+            return false;
+        return true;
+      }
 
       /** Per-query lower bounds of squared gaps to the neighbouring cell layers. */
       struct Gaps
@@ -676,7 +723,8 @@ namespace arcfilter
       makeRange (const VoxelGridIndex &g, const VoxelGridIndex::Cell &c, int ox, int oy, int oz, bool self)
       {
         return Range{g.x (), g.y (), g.z (), g.ids (), c.begin, c.end, static_cast<std::int8_t> (ox),
-                     static_cast<std::int8_t> (oy), static_cast<std::int8_t> (oz), self, c.begin};
+                     static_cast<std::int8_t> (oy), static_cast<std::int8_t> (oz), self, c.begin,
+                     g.octantCounts (static_cast<std::size_t> (&c - g.cells ().data ()))};
       }
 
       /** Ranges of the 27 cells around c in every grid, own cell (all grids) first. */
@@ -778,6 +826,11 @@ namespace arcfilter
         const double covered = (cell - 1e-6) / (1.0 + 1e-5);
         const double covered2 = covered * covered;
         const int k = rule.k ();
+        // Octant shortcut: K others in the query's octant are within octantReach2 of it, which
+        // decides "keep" whenever that is within the early-accept bound lo(h).
+        const double oct_d2 = octantReach2 (cell);
+        const bool octants = sameCells (grids, cell);
+        std::uint32_t oct_total[8];
         Scratch &s = scratch ();
         s.best.resize (static_cast<std::size_t> (k));
         const auto &cells = qg.cells ();
@@ -788,7 +841,7 @@ namespace arcfilter
           if (!anyNeeded (qg, qc, ctx.need))
             continue;
           const std::int32_t c[3] = {qc.cx, qc.cy, qc.cz};
-          bool gathered = false, neighbours = false;
+          bool gathered = false, neighbours = false, totals = false;
           std::size_t n_own = 0;
           for (std::uint32_t t = qc.begin; t < qc.end; ++t)
           {
@@ -802,6 +855,26 @@ namespace arcfilter
               continue;
             }
             const int bin = std::min (TprfRule::kBins - 1, static_cast<int> (h * TprfRule::kBins));
+            const std::uint8_t oct = qg.octants ()[t];
+            if (octants && oct != VoxelGridIndex::kNoOctant && rule.lo (bin) >= oct_d2)
+            {
+              if (!gathered)
+              {
+                gatherRanges (grids, ctx.query_grid, c, 1, s.ranges, nullptr, 1);
+                n_own = s.ranges.size ();
+                gathered = true;
+              }
+              if (!totals)
+              {
+                octantTotals (s.ranges, n_own, oct_total);
+                totals = true;
+              }
+              if (oct_total[oct] > static_cast<std::uint32_t> (k))  // the query and K others
+              {
+                ctx.out[t] = 1;
+                continue;
+              }
+            }
             KB kb = makeKBest<KB> (s.best.data (), k, rule.hi (bin), rule.lo (bin));
             const float q[3] = {qg.x ()[t], qg.y ()[t], qg.z ()[t]};
             if (kb.bound <= covered2)
@@ -901,6 +974,9 @@ namespace arcfilter
         const auto &grids = *ctx.grids;
         const double cell = g.cellSize ();
         const double r2 = ctx.radius * ctx.radius;
+        // Octant shortcut as in tprfTask: K others in the query's octant are within r.
+        const bool octants = octantReach2 (cell) <= r2;
+        std::uint32_t oct_total[8];
         Scratch &s = scratch ();
         const auto &cells = g.cells ();
         const std::size_t c_end = std::min (cells.size (), (task + 1) * kCellsPerTask);
@@ -912,12 +988,20 @@ namespace arcfilter
           const std::int32_t c[3] = {qc.cx, qc.cy, qc.cz};
           gatherRanges (grids, 0, c, 1, s.ranges, nullptr, 1);
           const std::size_t n_own = s.ranges.size ();
+          if (octants)
+            octantTotals (s.ranges, n_own, oct_total);
           bool neighbours = false;
           for (std::uint32_t t = qc.begin; t < qc.end; ++t)
           {
             const std::uint32_t id = g.ids ()[t];
             if (!ctx.need[id])
               continue;
+            const std::uint8_t oct = g.octants ()[t];
+            if (octants && oct != VoxelGridIndex::kNoOctant && oct_total[oct] > static_cast<std::uint32_t> (ctx.k))
+            {
+              ctx.out[t] = 1;
+              continue;
+            }
             const float q[3] = {g.x ()[t], g.y ()[t], g.z ()[t]};
             int count = 0;
             bool done = false;

@@ -261,3 +261,22 @@ TEST (ROR, GridPathMatchesPclWithNaNsDuplicatesAndThreads)
         }
       }
 }
+
+TEST (ROR, OctantShortcutExactOnTriplesAndFarCoordinates)
+{
+  // Three points of one cell octant count as neighbours without a distance test; triples that
+  // straddle octant faces, sit far out or where cell coordinates clamp must not.
+  for (float r : {0.5f, 1.5f})
+  {
+    const auto cloud = arcfilter_test::tripleClusters<pcl::PointXYZ> (r, 7);
+    for (int k : {1, 2})
+    {
+      const auto expected = pclIndices<pcl::PointXYZ> (cloud, r, k, false);
+      EXPECT_EQ ((ourIndices<pcl::PointXYZ> (cloud, r, k, false)), expected) << "r " << r << " K " << k;
+      // Not vacuous: some triples are kept whole, some points removed, the clamped ones among them.
+      EXPECT_GT (expected.size (), cloud->size () / 3);
+      EXPECT_LE (expected.size (), cloud->size () - (k == 1 ? 3 : 4));
+      EXPECT_LT (expected.back (), static_cast<int> (cloud->size ()) - 3);
+    }
+  }
+}

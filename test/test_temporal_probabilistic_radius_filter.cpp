@@ -513,3 +513,43 @@ TEST (TPRF, GridPathIdenticalToPclKdTreeOnKittiFrames)
                runTprf (scans, p.m, p.k, p.r, p.beta, p.p_floor, p.negative, true, 1))
         << "M " << p.m << " K " << p.k << " r " << p.r;
 }
+
+TEST (TPRF, OctantShortcutExactOnTriplesAndFarCoordinates)
+{
+  // The grid keeps a point whose cell octant holds K others (in any buffered scan) without a
+  // distance test. Triples split over two scans, straddling octant faces, far out and where cell
+  // coordinates clamp, against the brute-force rule.
+  for (double r : {0.5, 1.5})
+  {
+    const auto cloud = arcfilter_test::tripleClusters<pcl::PointXYZ> (static_cast<float> (r), 9);
+    Cloud::Ptr scans[2] = {Cloud::Ptr (new Cloud), Cloud::Ptr (new Cloud)};
+    for (std::size_t i = 0; i < cloud->size (); ++i)
+      scans[i % 3 == 2 ? 1 : 0]->push_back ((*cloud)[i]);  // two of a triple in one scan, one in the next
+    for (int k : {1, 2})
+    {
+      TPRF f (true);
+      f.setBufferScans (2);
+      f.setMinNeighborsInRadius (k);
+      f.setRadiusSearch (r);
+      BruteForce ref{2, k, r, 0.15 * r, 0.02, false, {}, {}, 0};
+      for (int s = 0; s < 4; ++s)
+      {
+        const Cloud::Ptr &scan = scans[s % 2];
+        pcl::IndicesPtr all (new pcl::Indices (scan->size ()));
+        for (std::size_t i = 0; i < scan->size (); ++i)
+          (*all)[i] = static_cast<int> (i);
+        f.setInputCloud (scan);
+        f.setIndices (all);
+        pcl::Indices kept;
+        f.filter (kept);
+        const auto expected = ref.streamingScan (*scan, *all);
+        ASSERT_EQ (kept, expected) << "r " << r << " K " << k << " scan " << s;
+        if (s > 0)  // both scans buffered: whole triples are kept, some points removed
+        {
+          EXPECT_GT (expected.size (), scan->size () / 3);
+          EXPECT_LT (expected.size (), scan->size ());
+        }
+      }
+    }
+  }
+}

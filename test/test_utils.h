@@ -42,6 +42,36 @@ namespace arcfilter_test
     return cloud;
   }
 
+  /** Triples of points in boxes of side 0.8 r, spaced 4 r apart: a triple may share one octant
+    * of a grid cell or straddle octant and cell faces, and its pairs lie on both sides of r. Part
+    * of the clusters sit 1e5 m out, and three lone points lie where cell coordinates clamp. */
+  template <typename PointT> typename pcl::PointCloud<PointT>::Ptr
+  tripleClusters (float r, std::uint32_t seed)
+  {
+    std::mt19937 rng (seed);
+    std::uniform_real_distribution<float> u (-0.4f * r, 0.4f * r);
+    typename pcl::PointCloud<PointT>::Ptr cloud (new pcl::PointCloud<PointT>);
+    for (int c = 0; c < 1200; ++c)
+    {
+      const float off = c % 3 == 0 ? 1e5f : 0.f;
+      const float cx = off + 4.f * r * static_cast<float> (c % 20), cy = 4.f * r * static_cast<float> ((c / 20) % 10),
+                  cz = 4.f * r * static_cast<float> (c / 200);
+      for (int i = 0; i < 3; ++i)
+      {
+        PointT p;
+        p.x = cx + u (rng); p.y = cy + u (rng); p.z = cz + u (rng);
+        cloud->push_back (p);
+      }
+    }
+    for (float x : {1e10f, 2e10f, 3e10f})
+    {
+      PointT p;
+      p.x = x; p.y = 0.f; p.z = 0.f;
+      cloud->push_back (p);
+    }
+    return cloud;
+  }
+
   /** Uniform random points in a box, with a fixed seed. */
   template <typename PointT> typename pcl::PointCloud<PointT>::Ptr
   randomCloud (std::size_t n, float extent, std::uint32_t seed)

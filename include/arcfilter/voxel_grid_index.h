@@ -81,6 +81,13 @@ namespace arcfilter
         return i - static_cast<std::int32_t> (static_cast<double> (i) > c);
       }
 
+      /** Octant of each stored point within its cell (bit a set: upper half along axis a), or
+        * kNoOctant for a point whose cell coordinates were clamped. */
+      const std::uint8_t *octants () const { return oct_.data (); }
+      static constexpr std::uint8_t kNoOctant = 8;
+      /** The number of points in each of the 8 octants of cells()[cell_index]. */
+      const std::uint32_t *octantCounts (std::size_t cell_index) const { return oct_count_.data () + 8 * cell_index; }
+
       const float *x () const { return x_.data (); }
       const float *y () const { return y_.data (); }
       const float *z () const { return z_.data (); }
@@ -94,7 +101,9 @@ namespace arcfilter
       double cell_ = 1.0, inv_ = 1.0;
       std::vector<float> x_, y_, z_;
       std::vector<std::uint32_t> id_;
+      std::vector<std::uint8_t> oct_;
       std::vector<Cell> cells_;
+      std::vector<std::uint32_t> oct_count_;  // 8 per cell
       struct Slot { std::int32_t cx, cy, cz; std::uint32_t cell; };
       std::vector<Slot> table_;
       std::size_t mask_ = 0;
