@@ -167,6 +167,10 @@ namespace arcfilter
         std::vector<Eigen::Vector3f> dir;
       };
       void pixelOf (const Eigen::Vector3f &d, const RangeImage &im, int &ring, int &col) const;
+      /** One past scan's vote on world point pw: 0 none, 1 pass, 2 hit. */
+      int freeSpaceVote (const RangeImage &im, const Eigen::Vector3f &pw) const;
+      /** passes >= min_passes and (no hit, or passes > hits), stopping once settled. */
+      bool freeSpaceSays (const Eigen::Vector3f &pw, int min_passes, bool any_hit_clears) const;
       void buildImage (const std::vector<Eigen::Vector3f> &pts, RangeImage &im) const;
       std::array<std::int64_t, 3> voxelOf (const Eigen::Vector3f &p) const;
 

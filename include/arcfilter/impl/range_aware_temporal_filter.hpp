@@ -101,50 +101,78 @@ arcfilter::RangeAwareTemporalFilter<PointT>::buildImage (const std::vector<Eigen
   }
 }
 
+template <typename PointT> int
+arcfilter::RangeAwareTemporalFilter<PointT>::freeSpaceVote (const RangeImage &im, const Eigen::Vector3f &pw) const
+{
+  if (im.rings == 0)
+    return 0;
+  const Eigen::Vector3f q = im.to_sensor * (pw - im.origin);
+  const float rho = q.norm ();
+  if (!(rho > 0.f))
+    return 0;
+  const Eigen::Vector3f d = q / rho;
+  const double theta = sensor_.divergence / 2 + sensor_.aperture / rho;
+  // Compare chords, not cosines: at milliradians a float dot product is 1 to within an ulp or
+  // two, so "dot >= cos(theta)" held for every neighbouring beam.
+  const float chord2 = static_cast<float> (4.0 * std::sin (theta / 2) * std::sin (theta / 2));
+  const double tol = supportRadius (rho);
+  int ring, col;
+  pixelOf (d, im, ring, col);
+  bool pass = false, hit = false;
+  for (int dr = -1; dr <= 1; ++dr)
+  {
+    const int rr = ring + dr;
+    if (rr < 0 || rr >= im.rings)
+      continue;
+    for (int dc = -1; dc <= 1; ++dc)
+    {
+      const int cc = ((col + dc) % im.cols + im.cols) % im.cols;
+      const std::size_t k = static_cast<std::size_t> (rr) * im.cols + cc;
+      const float r = im.range[k];
+      if (r == 0.f || (im.dir[k] - d).squaredNorm () > chord2)
+        continue;  // no return, or the ray's footprint does not cover p
+      if (r > rho + tol)
+        pass = true;
+      else if (r >= rho - tol)
+        hit = true;
+    }
+  }
+  return hit ? 2 : (pass ? 1 : 0);
+}
+
 template <typename PointT> void
 arcfilter::RangeAwareTemporalFilter<PointT>::freeSpaceVotes (const Eigen::Vector3f &pw, int &passes, int &hits) const
 {
   passes = hits = 0;
   for (const auto &im : images_)
   {
-    if (im.rings == 0)
-      continue;
-    const Eigen::Vector3f q = im.to_sensor * (pw - im.origin);
-    const float rho = q.norm ();
-    if (!(rho > 0.f))
-      continue;
-    const Eigen::Vector3f d = q / rho;
-    const double theta = sensor_.divergence / 2 + sensor_.aperture / rho;
-    // Compare chords, not cosines: at milliradians a float dot product is 1 to within an ulp or
-    // two, so "dot >= cos(theta)" held for every neighbouring beam.
-    const float chord2 = static_cast<float> (4.0 * std::sin (theta / 2) * std::sin (theta / 2));
-    const double tol = supportRadius (rho);
-    int ring, col;
-    pixelOf (d, im, ring, col);
-    bool pass = false, hit = false;
-    for (int dr = -1; dr <= 1; ++dr)
-    {
-      const int rr = ring + dr;
-      if (rr < 0 || rr >= im.rings)
-        continue;
-      for (int dc = -1; dc <= 1; ++dc)
-      {
-        const int cc = ((col + dc) % im.cols + im.cols) % im.cols;
-        const std::size_t k = static_cast<std::size_t> (rr) * im.cols + cc;
-        const float r = im.range[k];
-        if (r == 0.f || (im.dir[k] - d).squaredNorm () > chord2)
-          continue;  // no return, or the ray's footprint does not cover p
-        if (r > rho + tol)
-          pass = true;
-        else if (r >= rho - tol)
-          hit = true;
-      }
-    }
-    if (hit)
-      ++hits;
-    else if (pass)
-      ++passes;
+    const int v = freeSpaceVote (im, pw);
+    hits += v == 2;
+    passes += v == 1;
   }
+}
+
+template <typename PointT> bool
+arcfilter::RangeAwareTemporalFilter<PointT>::freeSpaceSays (const Eigen::Vector3f &pw, int min_passes,
+                                                             bool any_hit_clears) const
+{
+  // The votes of the past scans, newest first, until the outcome is settled: most points of
+  // real structure are hit again within a scan or two, and the remaining scans cannot change it.
+  int passes = 0, hits = 0;
+  std::size_t left = images_.size ();
+  for (auto it = images_.rbegin (); it != images_.rend (); ++it)
+  {
+    const int v = freeSpaceVote (*it, pw);
+    --left;
+    hits += v == 2;
+    passes += v == 1;
+    const int most = passes + static_cast<int> (left);
+    if (most < min_passes || (any_hit_clears ? hits > 0 : most <= hits))
+      return false;
+    if (!any_hit_clears && passes >= min_passes && passes > hits + static_cast<int> (left))
+      return true;
+  }
+  return passes >= min_passes && (any_hit_clears ? hits == 0 : passes > hits);
 }
 
 template <typename PointT> void
@@ -250,9 +278,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       reason = Persistent;
       if (free_space_)
       {
-        int pass, hit;
-        freeSpaceVotes (pw, pass, hit);
-        if (pass >= 3 && hit == 0)
+        if (freeSpaceSays (pw, 3, true))  // passes >= 3 and no hit
         {
           it->second.confirmed = false;
           reason = Revoked;
@@ -270,9 +296,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         reason = (support_ && supported[index]) ? Supported : BeyondReach;
         if (free_space_)
         {
-          int pass, hit;
-          freeSpaceVotes (pw, pass, hit);
-          if (pass >= 2 && pass > hit)
+          if (freeSpaceSays (pw, 2, false))  // passes >= 2 and passes > hits
             reason = Vetoed;
         }
       }
