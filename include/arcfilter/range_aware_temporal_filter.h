@@ -162,7 +162,7 @@ namespace arcfilter
         Eigen::Matrix3f to_sensor;   // world -> sensor rotation
         Eigen::Vector3f origin;
         int rings = 0, cols = 0;
-        double el_min = 0.0;
+        std::vector<double> ring_bounds;  // sin of the elevations between rings -2 .. rings + 1
         std::vector<float> range;    // 0: no return
         std::vector<Eigen::Vector3f> dir;
       };

@@ -54,11 +54,16 @@ arcfilter::RangeAwareTemporalFilter<PointT>::voxelOf (const Eigen::Vector3f &p) 
 template <typename PointT> void
 arcfilter::RangeAwareTemporalFilter<PointT>::pixelOf (const Eigen::Vector3f &d, const RangeImage &im, int &ring, int &col) const
 {
-  const double el = std::atan2 (double (d.z ()), std::hypot (double (d.x ()), double (d.y ())));
+  // ring = lround((el - el_min) / dE), found among the ring boundaries in sin(el) so that no
+  // arcsine is needed: el >= B <=> z >= sin(B) |d|. Rings beyond [-1, rings] see no pixel of
+  // the image, so they collapse to -2 and rings + 1.
+  const double n = std::sqrt (double (d.x ()) * d.x () + double (d.y ()) * d.y () + double (d.z ()) * d.z ());
+  const double sz = double (d.z ()) / n;
+  ring = static_cast<int> (std::upper_bound (im.ring_bounds.begin (), im.ring_bounds.end (), sz) -
+                           im.ring_bounds.begin ()) - 2;
   double az = std::atan2 (double (d.y ()), double (d.x ()));
   if (az < 0)
     az += 2 * M_PI;
-  ring = static_cast<int> (std::lround ((el - im.el_min) / sensor_.elevation_step));
   col = static_cast<int> (std::lround (az / sensor_.azimuth_step)) % im.cols;
 }
 
@@ -67,20 +72,27 @@ arcfilter::RangeAwareTemporalFilter<PointT>::buildImage (const std::vector<Eigen
 {
   // pts are in the sensor frame.
   im.cols = std::max (1, static_cast<int> (std::lround (2 * M_PI / sensor_.azimuth_step)));
-  double el_min = 1e9, el_max = -1e9;
+  double sz_min = 2.0, sz_max = -2.0;  // sin(elevation)
   for (const auto &p : pts)
   {
-    const double el = std::atan2 (double (p.z ()), std::hypot (double (p.x ()), double (p.y ())));
-    el_min = std::min (el_min, el);
-    el_max = std::max (el_max, el);
+    const double n = std::sqrt (double (p.x ()) * p.x () + double (p.y ()) * p.y () + double (p.z ()) * p.z ());
+    if (!(n > 0.0))
+      continue;
+    sz_min = std::min (sz_min, double (p.z ()) / n);
+    sz_max = std::max (sz_max, double (p.z ()) / n);
   }
-  if (pts.empty ())
+  if (!(sz_min <= sz_max))
   {
     im.rings = 0;
     return;
   }
-  im.el_min = el_min;
-  im.rings = static_cast<int> (std::lround ((el_max - el_min) / sensor_.elevation_step)) + 1;
+  const double el_min = std::asin (std::max (-1.0, sz_min)), el_max = std::asin (std::min (1.0, sz_max));
+  const double de = sensor_.elevation_step;
+  im.rings = static_cast<int> (std::lround ((el_max - el_min) / de)) + 1;
+  // Boundaries below rings -1 .. rings + 1: B_j = el_min + (j - 0.5) dE, j = -1 .. rings + 1.
+  im.ring_bounds.clear ();
+  for (int j = -1; j <= im.rings + 1; ++j)
+    im.ring_bounds.push_back (std::sin (std::min (M_PI / 2, std::max (-M_PI / 2, el_min + (j - 0.5) * de))));
   im.range.assign (static_cast<std::size_t> (im.rings) * im.cols, 0.f);
   im.dir.assign (im.range.size (), Eigen::Vector3f::Zero ());
   for (const auto &p : pts)
@@ -114,7 +126,11 @@ arcfilter::RangeAwareTemporalFilter<PointT>::freeSpaceVote (const RangeImage &im
   const double theta = sensor_.divergence / 2 + sensor_.aperture / rho;
   // Compare chords, not cosines: at milliradians a float dot product is 1 to within an ulp or
   // two, so "dot >= cos(theta)" held for every neighbouring beam.
-  const float chord2 = static_cast<float> (4.0 * std::sin (theta / 2) * std::sin (theta / 2));
+  // 4 sin^2(theta / 2) by its series while theta is small (the next term is below 1e-10 of it).
+  const double t2 = theta * theta;
+  const double s2 = theta < 0.2 ? t2 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0)))
+                                : 4.0 * std::sin (theta / 2) * std::sin (theta / 2);
+  const float chord2 = static_cast<float> (s2);
   const double tol = supportRadius (rho);
   int ring, col;
   pixelOf (d, im, ring, col);
