@@ -142,7 +142,8 @@ arcfilter::RangeAwareTemporalFilter<PointT>::freeSpaceVote (const RangeImage &im
       continue;
     for (int dc = -1; dc <= 1; ++dc)
     {
-      const int cc = ((col + dc) % im.cols + im.cols) % im.cols;
+      int cc = col + dc;  // col is in [0, cols): wrap without a division
+      cc = cc < 0 ? cc + im.cols : (cc >= im.cols ? cc - im.cols : cc);
       const std::size_t k = static_cast<std::size_t> (rr) * im.cols + cc;
       const float r = im.range[k];
       if (r == 0.f || (im.dir[k] - d).squaredNorm () > chord2)
