@@ -280,3 +280,40 @@ TEST (ROR, OctantShortcutExactOnTriplesAndFarCoordinates)
     }
   }
 }
+
+TEST (ROR, GridForEachNearMatchesBruteForce)
+{
+  // The neighbour visitor of the grid, against all pairs: radii below, at and above the cell
+  // size (more layers), triples far out and where cell coordinates clamp, early stop.
+  auto cloud = arcfilter_test::randomCloud<pcl::PointXYZ> (1500, 12.f, 31);
+  *cloud += *arcfilter_test::tripleClusters<pcl::PointXYZ> (1.f, 3);
+  std::vector<float> xyz;
+  for (const auto &p : *cloud)
+    xyz.insert (xyz.end (), {p.x, p.y, p.z});
+  arcfilter::VoxelGridIndex grid;
+  grid.build (xyz.data (), 3, cloud->size (), 1.0);
+  std::size_t pairs = 0;
+  for (double r : {0.3, 1.0, 2.2})
+  {
+    const float r2 = static_cast<float> (r * r);
+    for (std::uint32_t t = 0; t < grid.size (); t += 3)
+    {
+      const std::uint32_t i = grid.ids ()[t];
+      std::vector<std::uint32_t> expected, got;
+      for (std::uint32_t j = 0; j < cloud->size (); ++j)
+        if (j != i && arcfilter_test::sqrDist ((*cloud)[i], (*cloud)[j]) <= r2)
+          expected.push_back (j);
+      grid.forEachNear (t, r2, [&] (std::uint32_t pos) { got.push_back (grid.ids ()[pos]); return false; });
+      std::sort (got.begin (), got.end ());
+      ASSERT_EQ (got, expected) << "r " << r << " point " << i;
+      pairs += got.size ();
+      if (got.size () >= 2)
+      {
+        int calls = 0;
+        EXPECT_TRUE (grid.forEachNear (t, r2, [&] (std::uint32_t) { return ++calls == 2; }));
+        EXPECT_EQ (calls, 2);
+      }
+    }
+  }
+  EXPECT_GT (pairs, 1000u);
+}

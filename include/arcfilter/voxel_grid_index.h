@@ -88,6 +88,78 @@ namespace arcfilter
       /** The number of points in each of the 8 octants of cells()[cell_index]. */
       const std::uint32_t *octantCounts (std::size_t cell_index) const { return oct_count_.data () + 8 * cell_index; }
 
+      /** \brief Call visit(j) for every stored point j within squared distance r2 of stored point
+        * t, itself excluded, until visit returns true; returns whether it did. Distances are the
+        * float ones of the class comment (d2 <= r2 counts), any radius: cells beyond the query's
+        * own neighbourhood are searched as far as r2 needs. */
+      template <typename Visit> bool
+      forEachNear (std::uint32_t t, double r2, Visit &&visit) const
+      {
+        const float q[3] = {x_[t], y_[t], z_[t]};
+        const std::int32_t c[3] = {coord (q[0]), coord (q[1]), coord (q[2])};
+        const int layers = static_cast<int> (std::ceil (std::sqrt (r2) * (1.0 + 1e-5) / cell_ + 1e-9));
+        double gap[3][2];  // lower bounds of the distance to the cell faces below / above q
+        for (int a = 0; a < 3; ++a)
+        {
+          gap[a][0] = std::max (0.0, static_cast<double> (q[a]) - c[a] * cell_ - 1e-6);
+          gap[a][1] = std::max (0.0, (c[a] + 1.0) * cell_ - static_cast<double> (q[a]) - 1e-6);
+        }
+        auto axisGap = [&] (int a, int o) {
+          if (o == 0)
+            return 0.0;
+          const double g = o > 0 ? gap[a][1] + (o - 1) * cell_ : gap[a][0] + (-o - 1) * cell_;
+          return g * g;
+        };
+        for (int ox = -layers; ox <= layers; ++ox)
+        {
+          const double gx = axisGap (0, ox);
+          if (gx * (1.0 - 1e-5) > r2)
+            continue;
+          for (int oy = -layers; oy <= layers; ++oy)
+          {
+            const double gy = gx + axisGap (1, oy);
+            if (gy * (1.0 - 1e-5) > r2)
+              continue;
+            for (int oz = -layers; oz <= layers; ++oz)
+            {
+              if ((gy + axisGap (2, oz)) * (1.0 - 1e-5) > r2)
+                continue;
+              const Cell *cell = find (c[0] + ox, c[1] + oy, c[2] + oz);
+              if (!cell)
+                continue;
+              const float *x = x_.data ();
+              const std::uint32_t pos = static_cast<std::uint32_t> (
+                std::lower_bound (x + cell->begin, x + cell->end, q[0]) - x);
+              auto near = [&] (std::uint32_t j) {
+                const float dx = q[0] - x[j], dy = q[1] - y_[j], dz = q[2] - z_[j];
+                float d = dx * dx;
+                d += dy * dy;
+                d += dz * dz;
+                return !(r2 < static_cast<double> (d));
+              };
+              for (std::uint32_t j = pos; j < cell->end; ++j)
+              {
+                const float dx = q[0] - x[j];
+                if (static_cast<double> (dx * dx) > r2)
+                  break;
+                if (j != t && near (j) && visit (j))
+                  return true;
+              }
+              for (std::uint32_t j = pos; j > cell->begin;)
+              {
+                --j;
+                const float dx = q[0] - x[j];
+                if (static_cast<double> (dx * dx) > r2)
+                  break;
+                if (j != t && near (j) && visit (j))
+                  return true;
+              }
+            }
+          }
+        }
+        return false;
+      }
+
       const float *x () const { return x_.data (); }
       const float *y () const { return y_.data (); }
       const float *z () const { return z_.data (); }
