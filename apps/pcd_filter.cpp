@@ -58,9 +58,14 @@ main (int argc, char **argv)
   auto &f = cfg.filter;
   app.add_option ("--filter", f.type, "Filter: ratf (range-aware temporal, see range_aware_temporal_filter.h), tprf (the paper's), lior, ror, dror (Charron 2018), dsor (Kurup 2021), none")
     ->check (CLI::IsMember ({"ratf", "tprf", "lior", "ror", "dror", "dsor", "none"}))->capture_default_str ();
-  app.add_option ("--ratf-without", ratf_without, "ratf ablation: rules to switch off (support, persistence, confirmation, free-space, reach, map-support)")
-    ->check (CLI::IsMember ({"support", "persistence", "confirmation", "free-space", "reach", "map-support"}));
+  app.add_option ("--ratf-without", ratf_without, "ratf ablation: rules to switch off (support, persistence, confirmation, free-space, reach, map-support, weak)")
+    ->check (CLI::IsMember ({"support", "persistence", "confirmation", "free-space", "reach", "map-support", "weak"}));
   app.add_option ("--ratf-k", f.ratf_k, "ratf: other points of the same scan needed within R(rho)")->check (CLI::Range (1, 100))->capture_default_str ();
+  app.add_option ("--ratf-weak-intensity", f.ratf_weak_intensity, "ratf R7: returns below this intensity are weak and need --ratf-weak-k neighbours (sensor units; a white diffuse surface reads 100)")
+    ->check (CLI::NonNegativeNumber)->capture_default_str ();
+  app.add_option ("--ratf-weak-k", f.ratf_weak_k, "ratf R7: other points of the same scan a weak return needs within R(rho)")->check (CLI::Range (1, 100))->capture_default_str ();
+  app.add_option ("--ratf-weak-reference-range", f.ratf_weak_reference_range, "ratf R7: for raw (not range-compensated) intensity, the range R_ref at which the threshold holds; it falls as (R_ref/rho)^2 (0: compensated)")
+    ->check (CLI::NonNegativeNumber)->capture_default_str ();
   app.add_option ("--ratf-reach", f.ratf_reach_m, "ratf: arc reach D_reach, m (returns farther from the sensor are not arcs)")->check (CLI::PositiveNumber)->capture_default_str ();
   app.add_option ("--ratf-tau-persist", f.ratf_tau_persist, "ratf: persistence span that confirms a voxel, s (> arc lifetime)")
     ->check (CLI::PositiveNumber)->capture_default_str ();
@@ -112,6 +117,7 @@ main (int argc, char **argv)
     if (w == "free-space") f.ratf_free_space = false;
     if (w == "reach") f.ratf_reach = false;
     if (w == "map-support") f.ratf_map_support = false;
+    if (w == "weak") f.ratf_weak = false;
   }
 
   // PCL prints its own multi-line diagnostics; ours are one line each.

@@ -145,6 +145,7 @@ FILTERS = {
     'ratf-R4': ['--filter', 'ratf', '--ratf-without', 'free-space'],
     'ratf-R5': ['--filter', 'ratf', '--ratf-without', 'reach'],
     'ratf-R6': ['--filter', 'ratf', '--ratf-without', 'map-support'],
+    'ratf-R7': ['--filter', 'ratf', '--ratf-without', 'weak'],
 }
 
 
@@ -188,7 +189,7 @@ def main():
     if a.report:
         print(report(res, a))
         return
-    abl = ['ratf-R1', 'ratf-R2', 'ratf-R3', 'ratf-R4', 'ratf-R5', 'ratf-R6'] if a.ablations else []
+    abl = ['ratf-R1', 'ratf-R2', 'ratf-R3', 'ratf-R4', 'ratf-R5', 'ratf-R6', 'ratf-R7'] if a.ablations else []
     if 'sim' in a.sets:
         for env in a.envs:
             for seed in a.seeds:
@@ -247,7 +248,8 @@ def main():
 def report(res, a):
     """Markdown tables from the results."""
     out = []
-    names = a.filters + ['ratf-R1', 'ratf-R2', 'ratf-R3', 'ratf-R4', 'ratf-R5', 'ratf-R6']
+    names = a.filters + [n for n in ('ratf-R1', 'ratf-R2', 'ratf-R3', 'ratf-R4', 'ratf-R5', 'ratf-R6', 'ratf-R7')
+                         if n not in a.filters]
     for rng in ('50', 'full'):
         out.append('\n### Simulated flights, %s: voxel F1 %% (TP/FN/FP summed over seeds), ms per scan\n' %
                    ('returns within 50 m' if rng == '50' else 'full range (100 m)'))

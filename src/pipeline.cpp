@@ -150,6 +150,10 @@ namespace arcfilter
       f->setFreeSpace (c.ratf_free_space);
       f->setMapSupport (c.ratf_map_support);
       f->setVoxelSize (c.ratf_voxel);
+      if (c.ratf_weak_k < 1)
+        throw std::invalid_argument ("--ratf-weak-k must be >= 1");
+      f->setWeakReturns (c.ratf_weak, static_cast<float> (c.ratf_weak_intensity), c.ratf_weak_k,
+                         c.ratf_weak_reference_range);
       return f;
     }
     if (c.type == "dsor")
@@ -284,6 +288,7 @@ namespace arcfilter
     auto filter = makeFilter (filter_cfg);
     auto *tprf = dynamic_cast<TemporalProbabilisticRadiusFilter<PointXYZIL> *> (filter.get ());
     const bool batch = tprf && cfg.filter.batch;
+    auto *ratf = dynamic_cast<RangeAwareTemporalFilter<PointXYZIL> *> (filter.get ());
     if (!tprf)
     {
       m.timer.setApplicable (Stage::BufferConstruction, false);
@@ -417,6 +422,8 @@ namespace arcfilter
         const auto t_filter = Clock::now ();
         if (filter)
         {
+          if (ratf)
+            ratf->setIntensityValid (scan->has_intensity);  // else every intensity reads 0
           filter->setInputCloud (world);
           filter->filter (kept);
         }

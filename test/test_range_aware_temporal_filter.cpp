@@ -255,3 +255,127 @@ TEST (RangeAwareTemporalFilter, NonFiniteNegativeAndDeterminism)
   for (int s = 0; s < 3; ++s)
     EXPECT_EQ (step (a, c), step (b, c));
 }
+
+namespace
+{
+  using CloudI = pcl::PointCloud<pcl::PointXYZI>;
+  using FilterI = arcfilter::RangeAwareTemporalFilter<pcl::PointXYZI>;
+
+  pcl::PointXYZI
+  polarI (double r, double az_deg, float intensity)
+  {
+    pcl::PointXYZI p;
+    p.x = float (r * std::cos (az_deg * kDeg));
+    p.y = float (r * std::sin (az_deg * kDeg));
+    p.z = 0.f;
+    p.intensity = intensity;
+    return p;
+  }
+
+  // Point 0 at 10 m, azimuth 0, with \a intensity; then strong (intensity 20) ring neighbours at
+  // the given azimuths, 0.035 m per 0.2 deg, all within R(10 m) = 0.105 m of point 0.
+  CloudI
+  returnWithNeighbours (float intensity, std::initializer_list<double> az)
+  {
+    CloudI c;
+    c.push_back (polarI (10.0, 0.0, intensity));
+    for (const double a : az)
+      c.push_back (polarI (10.0, a, 20.f));
+    return c;
+  }
+
+  pcl::Indices
+  stepI (FilterI &f, const CloudI &c)
+  {
+    CloudI::Ptr p (new CloudI (c));
+    f.setInputCloud (p);
+    pcl::Indices kept;
+    f.filter (kept);
+    return kept;
+  }
+}
+
+TEST (RangeAwareTemporalFilter, R7WeakReturnWithOneNeighbourIsRemovedAStrongOneKept)
+{
+  // One neighbour satisfies R1 (K = 1) but not R7 (K_w = 3): the weak return (intensity 0, below
+  // I_weak = 1) is removed, its strong neighbour kept. The same geometry with a strong return
+  // (intensity 1, at the threshold) keeps both.
+  FilterI f;
+  EXPECT_TRUE (f.getWeakReturns ());
+  const auto weak = returnWithNeighbours (0.f, {0.2});
+  EXPECT_EQ (stepI (f, weak), (pcl::Indices{1}));
+  EXPECT_EQ (f.getLastReasons ()[0], FilterI::Weak);
+  EXPECT_EQ (f.getLastReasons ()[1], FilterI::Supported);
+  FilterI g;
+  EXPECT_EQ (stepI (g, returnWithNeighbours (1.f, {0.2})), (pcl::Indices{0, 1}));
+  EXPECT_EQ (g.getLastReasons ()[0], FilterI::Supported);
+}
+
+TEST (RangeAwareTemporalFilter, R7WeakReturnNeedsKwNeighbours)
+{
+  // Two neighbours are not enough for a weak return, three are.
+  FilterI f;
+  EXPECT_FALSE (has (stepI (f, returnWithNeighbours (0.f, {-0.2, 0.2})), 0));
+  FilterI g;
+  EXPECT_TRUE (has (stepI (g, returnWithNeighbours (0.f, {-0.2, 0.2, 0.4})), 0));
+  EXPECT_EQ (g.getLastReasons ()[0], FilterI::Supported);
+  // K_w is a parameter: with K_w = 2 two neighbours suffice.
+  FilterI h;
+  h.setWeakReturns (true, 1.f, 2);
+  EXPECT_TRUE (has (stepI (h, returnWithNeighbours (0.f, {-0.2, 0.2})), 0));
+}
+
+TEST (RangeAwareTemporalFilter, R7OffOrNoIntensityKeepsTheWeakReturn)
+{
+  const auto weak = returnWithNeighbours (0.f, {0.2});
+  // The ablation switch.
+  FilterI f;
+  f.setWeakReturns (false);
+  EXPECT_EQ (stepI (f, weak), (pcl::Indices{0, 1}));
+  // An input whose intensity field is not a measurement (a file without one reads 0).
+  FilterI g;
+  g.setIntensityValid (false);
+  EXPECT_EQ (stepI (g, weak), (pcl::Indices{0, 1}));
+  // A point type without intensity: the same geometry, both kept by R1.
+  Cloud c;
+  for (const auto &p : weak)
+    c.push_back (pcl::PointXYZ (p.x, p.y, p.z));
+  Filter x;
+  EXPECT_EQ (step (x, c), (pcl::Indices{0, 1}));
+  EXPECT_EQ (x.getLastReasons ()[0], Filter::Supported);
+}
+
+TEST (RangeAwareTemporalFilter, R7BeyondReachAndConfirmedStructureStillKeepWeakReturns)
+{
+  // R7 only raises the support a return needs: a weak pair beyond the 40 m reach is kept by R5,
+  // and a weak pair seen P = 5 scans apart confirms its voxel (R3) and is kept from then on (R2).
+  FilterI f;
+  CloudI far;
+  far.push_back (polarI (60.0, 0.0, 0.f));
+  far.push_back (polarI (60.0, 0.2, 0.f));
+  EXPECT_EQ (stepI (f, far), (pcl::Indices{0, 1}));
+  EXPECT_EQ (f.getLastReasons ()[0], FilterI::BeyondReach);
+
+  FilterI g;
+  const auto pair = returnWithNeighbours (0.f, {0.2});
+  EXPECT_EQ (stepI (g, pair), (pcl::Indices{1}));  // scan 0: the weak return removed
+  const CloudI empty_scan;
+  for (int s = 1; s < 5; ++s)
+    stepI (g, empty_scan);
+  EXPECT_EQ (stepI (g, pair), (pcl::Indices{0, 1}));  // scan 5: confirmed
+  EXPECT_EQ (g.getLastReasons ()[0], FilterI::Confirmed);
+  EXPECT_EQ (stepI (g, pair), (pcl::Indices{0, 1}));  // scan 6: persistent
+  EXPECT_EQ (g.getLastReasons ()[0], FilterI::Persistent);
+}
+
+TEST (RangeAwareTemporalFilter, R7RawIntensityThresholdFallsAsOneOverRangeSquared)
+{
+  FilterI f;
+  EXPECT_DOUBLE_EQ (f.weakThreshold (5.0), 1.0);   // range-compensated: the same at every range
+  EXPECT_DOUBLE_EQ (f.weakThreshold (50.0), 1.0);
+  f.setWeakReturns (true, 8.f, 3, 10.0);
+  EXPECT_DOUBLE_EQ (f.weakThreshold (10.0), 8.0);
+  EXPECT_DOUBLE_EQ (f.weakThreshold (20.0), 2.0);
+  // Intensity 3 at 10 m is weak (threshold 8), so one neighbour is not enough.
+  EXPECT_EQ (stepI (f, returnWithNeighbours (3.f, {0.2})), (pcl::Indices{1}));
+}

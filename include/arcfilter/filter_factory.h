@@ -32,7 +32,7 @@ namespace arcfilter
     int dsor_k = 5;                        ///< neighbourhood size, the point itself included
     double dsor_std_mul = 0.01;            ///< s
     double dsor_range_mul = 0.05;          ///< r_mul, 1/m
-    // Range-aware temporal filter (ratf): rules R1-R6 of range_aware_temporal_filter.h.
+    // Range-aware temporal filter (ratf): rules R1-R7 of range_aware_temporal_filter.h.
     bool ratf_support = true;              ///< R1 range-aware in-scan support
     bool ratf_persistence = true;          ///< R2 keep points in confirmed voxels
     bool ratf_confirmation = true;         ///< R3 confirm voxels seen >= tau_persist apart
@@ -44,6 +44,10 @@ namespace arcfilter
     bool ratf_map_support = true;          ///< R6 keep returns within a voxel of confirmed structure
     double ratf_reach_m = 40.0;            ///< D_reach, m (paper Sec. III-B: 39.71 m)
     int ratf_k = 1;                        ///< R1 other points of the same scan needed within R(rho)
+    bool ratf_weak = true;                 ///< R7 weak returns need K_w neighbours (intensity inputs only)
+    double ratf_weak_intensity = 1.0;      ///< I_weak, sensor intensity units (white diffuse = 100)
+    int ratf_weak_k = 3;                   ///< K_w
+    double ratf_weak_reference_range = 0.0;  ///< m; > 0: raw intensity, I_weak (R_ref / rho)^2
   };
 
   /** \brief The filter types makeFilter() knows, for help text and validation. */

@@ -64,6 +64,25 @@ namespace arcfilter
     *     sensor cannot be an arc particle and is kept (free-space evidence, R4, still removes
     *     it); at long range, where real structure is sparsest, nothing real is removed.
     *
+    *  R7 weak returns (setWeakReturns). A small airborne particle (snowflake, droplet, dust, arc
+    *     debris) fills only part of the beam footprint, so its return is weak compared with a
+    *     surface at the same range: a surface fills the footprint and its range-compensated
+    *     reflectivity does not depend on range, while a particle's falls with the footprint's area.
+    *     A return weaker than I_weak therefore needs the support of a surface, K_w (default 3)
+    *     other points within R(rho) instead of R1's K: with kappa = 3 even the last return of a
+    *     scan line has 3 neighbours along its ring within R(rho), a particle next to another
+    *     particle has 1 or 2. I_weak is in the sensor's intensity units; the default, 1, is one
+    *     step of an 8-bit reflectivity scale on which a white diffuse surface reads 100 (Velodyne
+    *     calibrated reflectivity), i.e. darker than any natural surface seen face-on. For a sensor
+    *     that reports raw, not range-compensated, intensity, setting a reference range R_ref
+    *     uses LIOR's range form I_weak (R_ref / rho)^2 (a surface's raw intensity falls as
+    *     1 / rho^2, see lior.h). R7 only raises the support a return needs: a weak return that
+    *     lacks it is treated as unsupported, so R2, R3, R5 and R6 still keep it (weak returns on
+    *     confirmed structure stay in multi-scan runs) and R4 is unchanged. Arc returns have no
+    *     predictable intensity, so R7 is never what keeps an arc out or in; it only removes
+    *     more. It acts only on point types with an `intensity` field and only while
+    *     setIntensityValid(true) (a cloud read from a file without intensity reads 0 everywhere).
+    *
     * A point that is not kept by R1 (and not vetoed by R4), R2, R3, R5 or R6 is removed. Points with a
     * NaN/Inf coordinate are never kept. Decisions are deterministic (no randomness).
     */
@@ -116,6 +135,19 @@ namespace arcfilter
       /** \brief R6 on/off (default on). */
       void setMapSupport (bool on) { map_support_ = on; }
       bool getMapSupport () const { return map_support_; }
+      /** \brief R7 on/off, I_weak in intensity units, K_w and R_ref in m (defaults on, 1, 3, 0;
+        * R_ref = 0: the intensity is range-compensated and I_weak holds at every range).
+        */
+      void setWeakReturns (bool on, float intensity = 1.f, int k = 3, double reference_range = 0.0)
+      { weak_on_ = on; weak_intensity_ = intensity; weak_k_ = k; weak_reference_range_ = reference_range; }
+      bool getWeakReturns () const { return weak_on_; }
+      /** \brief R7 threshold at range rho: returns below it are weak. */
+      double weakThreshold (double rho) const;
+      /** \brief Whether the input's intensity field holds measurements (default true). Clouds read
+        * from files without one carry intensity 0; set false for them and R7 does not act.
+        */
+      void setIntensityValid (bool valid) { intensity_valid_ = valid; }
+      bool getIntensityValid () const { return intensity_valid_; }
       /** \brief Voxel size of the confirmation map, m (default 1). */
       void setVoxelSize (double v) { voxel_ = v; }
 
@@ -133,7 +165,7 @@ namespace arcfilter
       std::size_t confirmedVoxels () const;
 
       /** \brief Why the last call kept or removed each point (diagnostics, tests). */
-      enum Reason : std::uint8_t { NonFinite = 0, Supported, Persistent, Confirmed, Vetoed, Revoked, Unsupported, BeyondReach, Adjacent };
+      enum Reason : std::uint8_t { NonFinite = 0, Supported, Persistent, Confirmed, Vetoed, Revoked, Unsupported, BeyondReach, Adjacent, Weak };
       const std::vector<std::uint8_t> &getLastReasons () const { return reasons_; }
 
       /** \brief R4 counts for world point \a p against the stored past scans. */
@@ -180,6 +212,10 @@ namespace arcfilter
       bool reach_on_ = true;
       bool map_support_ = true;
       double reach_ = 40.0;
+      bool weak_on_ = true, intensity_valid_ = true;
+      float weak_intensity_ = 1.f;
+      int weak_k_ = 3;
+      double weak_reference_range_ = 0.0;
 
       std::uint32_t scan_ = 0;
       std::unordered_map<std::uint64_t, Voxel> voxels_;

@@ -5,7 +5,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <numeric>
+
+#include <pcl/type_traits.h>
 
 namespace arcfilter
 {
@@ -18,6 +21,16 @@ namespace arcfilter
       return (std::uint64_t ((x + o) & 0x1FFFFF) << 42) | (std::uint64_t ((y + o) & 0x1FFFFF) << 21) |
              std::uint64_t ((z + o) & 0x1FFFFF);
     }
+
+    // R7 reads the intensity only of point types that have one.
+    template <typename PointT> inline float
+    ratfIntensity (const PointT &p)
+    {
+      if constexpr (pcl::traits::has_intensity_v<PointT>)
+        return p.intensity;
+      else
+        return std::numeric_limits<float>::infinity ();
+    }
   }
 }
 
@@ -25,6 +38,15 @@ template <typename PointT> std::uint32_t
 arcfilter::RangeAwareTemporalFilter<PointT>::persistenceScans () const
 {
   return static_cast<std::uint32_t> (std::max (1.0, std::ceil (tau_persist_ * sensor_.scan_rate - 1e-9)));
+}
+
+template <typename PointT> double
+arcfilter::RangeAwareTemporalFilter<PointT>::weakThreshold (double rho) const
+{
+  if (!(weak_reference_range_ > 0.0))
+    return weak_intensity_;
+  const double q = weak_reference_range_ / std::max (rho, 1e-3);
+  return weak_intensity_ * q * q;
 }
 
 template <typename PointT> void
@@ -167,7 +189,9 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       ids.push_back (static_cast<std::uint32_t> (i));
   }
 
-  // R1: in-scan support within R(rho) through a hash grid of cell g.
+  // R1: in-scan support within R(rho) through a hash grid of cell g. R7 raises the number of
+  // neighbours a weak return needs to K_w; supported[i] = 2 marks a return that R1 alone keeps.
+  const bool weak = weak_on_ && intensity_valid_ && pcl::traits::has_intensity_v<PointT>;
   std::vector<std::uint8_t> supported (n, 0);
   if (support_ && !ids.empty ())
   {
@@ -203,15 +227,17 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       const float R2 = static_cast<float> (R * R);
       const std::int64_t cx = cellOf (p.x), cy = cellOf (p.y), cz = cellOf (p.z);
       const std::int64_t e = static_cast<std::int64_t> (std::ceil (R / g));
+      const bool is_weak = weak && detail::ratfIntensity (p) < weakThreshold (rho);
+      const int need = is_weak ? std::max (k_, weak_k_) : k_;
       int found = 0;
-      for (std::int64_t dx = -e; dx <= e && found < k_; ++dx)
-        for (std::int64_t dy = -e; dy <= e && found < k_; ++dy)
-          for (std::int64_t dz = -e; dz <= e && found < k_; ++dz)
+      for (std::int64_t dx = -e; dx <= e && found < need; ++dx)
+        for (std::int64_t dy = -e; dy <= e && found < need; ++dy)
+          for (std::int64_t dz = -e; dz <= e && found < need; ++dz)
           {
             const auto it = span.find (detail::ratfPack (cx + dx, cy + dy, cz + dz));
             if (it == span.end ())
               continue;
-            for (std::uint32_t t = it->second.first; t < it->second.second && found < k_; ++t)
+            for (std::uint32_t t = it->second.first; t < it->second.second && found < need; ++t)
             {
               const std::uint32_t j = cells[t].second;
               if (j == static_cast<std::uint32_t> (index))
@@ -222,7 +248,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
                 ++found;
             }
           }
-      supported[index] = found >= k_;
+      supported[index] = found >= need ? 1 : (found >= k_ ? 2 : 0);
     }
   }
 
@@ -264,10 +290,10 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       if (confirmation_ && known && it->second.seen && it->second.last + forget >= scan_ &&
           scan_ >= it->second.first + P)
         reason = Confirmed;
-      else if ((support_ && supported[index]) ||
+      else if ((support_ && supported[index] == 1) ||
                (reach_on_ && (pw - origin).norm () > reach_))
       {
-        reason = (support_ && supported[index]) ? Supported : BeyondReach;
+        reason = (support_ && supported[index] == 1) ? Supported : BeyondReach;
         if (free_space_)
         {
           int pass, hit;
@@ -299,6 +325,8 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         if (near)
           reason = Adjacent;
       }
+      if (reason == Unsupported && supported[index] == 2)
+        reason = Weak;  // diagnostics: R1 alone would have kept it
     }
     reasons_[index] = reason;
   }
