@@ -319,10 +319,31 @@ TEST (RangeAwareTemporalFilter, R7WeakReturnNeedsKwNeighbours)
   FilterI g;
   EXPECT_TRUE (has (stepI (g, returnWithNeighbours (0.f, {-0.2, 0.2, 0.4})), 0));
   EXPECT_EQ (g.getLastReasons ()[0], FilterI::Supported);
-  // K_w is a parameter: with K_w = 2 two neighbours suffice.
+  // K_w is the least support: with K_w = 4 three neighbours do not suffice.
   FilterI h;
-  h.setWeakReturns (true, 1.f, 2);
-  EXPECT_TRUE (has (stepI (h, returnWithNeighbours (0.f, {-0.2, 0.2})), 0));
+  h.setWeakReturns (true, 1.f, 4);
+  EXPECT_FALSE (has (stepI (h, returnWithNeighbours (0.f, {-0.2, 0.2, 0.4})), 0));
+}
+
+TEST (RangeAwareTemporalFilter, R7NearTheSensorAWeakReturnNeedsWhatAScanLineEndHas)
+{
+  // At 5 m R = R_min = 0.1 m holds floor(0.1 / (5 m * 0.2 deg)) = 5 returns of a ring on one
+  // side; at 10 m and beyond R = 3 rho dA holds 3.
+  FilterI f;
+  EXPECT_EQ (f.weakSupport (5.0), 5);
+  EXPECT_EQ (f.weakSupport (10.0), 3);
+  EXPECT_EQ (f.weakSupport (30.0), 3);
+  // A weak return at 5 m on the end of a line of 4 returns (0.0175 m apart) is removed, on the
+  // end of a line of 5 kept.
+  CloudI c;
+  c.push_back (polarI (5.0, 0.0, 0.f));
+  for (int i = 1; i <= 4; ++i)
+    c.push_back (polarI (5.0, 0.2 * i, 20.f));
+  FilterI g;
+  EXPECT_FALSE (has (stepI (g, c), 0));
+  c.push_back (polarI (5.0, 1.0, 20.f));
+  FilterI h;
+  EXPECT_TRUE (has (stepI (h, c), 0));
 }
 
 TEST (RangeAwareTemporalFilter, R7OffOrNoIntensityKeepsTheWeakReturn)

@@ -68,10 +68,12 @@ namespace arcfilter
     *     debris) fills only part of the beam footprint, so its return is weak compared with a
     *     surface at the same range: a surface fills the footprint and its range-compensated
     *     reflectivity does not depend on range, while a particle's falls with the footprint's area.
-    *     A return weaker than I_weak therefore needs the support of a surface, K_w (default 3)
-    *     other points within R(rho) instead of R1's K: with kappa = 3 even the last return of a
-    *     scan line has 3 neighbours along its ring within R(rho), a particle next to another
-    *     particle has 1 or 2. I_weak is in the sensor's intensity units; the default, 1, is one
+    *     A return weaker than I_weak therefore needs the support of a surface instead of R1's K:
+    *     at least as many other points within R(rho) as the last return of a scan line has along
+    *     its ring, K_w(rho) = max(K_w, floor(R(rho) / (rho dA))) (K_w default 3). That is kappa = 3
+    *     where R = kappa rho dA and more near the sensor, where the R_min floor holds more of the
+    *     ring (5 at 5 m for a VLP-16); a particle next to one or two others has 1 or 2.
+    *     I_weak is in the sensor's intensity units; the default, 1, is one
     *     step of an 8-bit reflectivity scale on which a white diffuse surface reads 100 (Velodyne
     *     calibrated reflectivity), i.e. darker than any natural surface seen face-on. For a sensor
     *     that reports raw, not range-compensated, intensity, setting a reference range R_ref
@@ -135,7 +137,7 @@ namespace arcfilter
       /** \brief R6 on/off (default on). */
       void setMapSupport (bool on) { map_support_ = on; }
       bool getMapSupport () const { return map_support_; }
-      /** \brief R7 on/off, I_weak in intensity units, K_w and R_ref in m (defaults on, 1, 3, 0;
+      /** \brief R7 on/off, I_weak in intensity units, the least K_w and R_ref in m (defaults on, 1, 3, 0;
         * R_ref = 0: the intensity is range-compensated and I_weak holds at every range).
         */
       void setWeakReturns (bool on, float intensity = 1.f, int k = 3, double reference_range = 0.0)
@@ -143,6 +145,8 @@ namespace arcfilter
       bool getWeakReturns () const { return weak_on_; }
       /** \brief R7 threshold at range rho: returns below it are weak. */
       double weakThreshold (double rho) const;
+      /** \brief R7 support K_w(rho) a weak return at range rho needs (other points within R(rho)). */
+      int weakSupport (double rho) const;
       /** \brief Whether the input's intensity field holds measurements (default true). Clouds read
         * from files without one carry intensity 0; set false for them and R7 does not act.
         */

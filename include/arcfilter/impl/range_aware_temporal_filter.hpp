@@ -49,6 +49,15 @@ arcfilter::RangeAwareTemporalFilter<PointT>::weakThreshold (double rho) const
   return weak_intensity_ * q * q;
 }
 
+template <typename PointT> int
+arcfilter::RangeAwareTemporalFilter<PointT>::weakSupport (double rho) const
+{
+  // Returns of one ring within R(rho) on one side of a point: what the end of a scan line has.
+  const double step = std::max (rho, 1e-3) * sensor_.azimuth_step;
+  const double line = std::floor (supportRadius (rho) / step + 1e-9);
+  return static_cast<int> (std::max (static_cast<double> (weak_k_), std::min (line, 1000.0)));
+}
+
 template <typename PointT> void
 arcfilter::RangeAwareTemporalFilter<PointT>::reset ()
 {
@@ -228,7 +237,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       const std::int64_t cx = cellOf (p.x), cy = cellOf (p.y), cz = cellOf (p.z);
       const std::int64_t e = static_cast<std::int64_t> (std::ceil (R / g));
       const bool is_weak = weak && detail::ratfIntensity (p) < weakThreshold (rho);
-      const int need = is_weak ? std::max (k_, weak_k_) : k_;
+      const int need = is_weak ? std::max (k_, weakSupport (rho)) : k_;
       int found = 0;
       for (std::int64_t dx = -e; dx <= e && found < need; ++dx)
         for (std::int64_t dy = -e; dy <= e && found < need; ++dy)
