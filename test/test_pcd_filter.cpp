@@ -480,14 +480,13 @@ TEST (PcdFilter, ThreadsGiveIdenticalOutputs)
 
 TEST (PcdFilter, RatfWeakReturnsActOnlyOnFilesWithIntensity)
 {
-  // A weak return (intensity 0) at 10 m with one strong neighbour 0.2 deg away: R1 keeps both,
-  // R7 removes the weak one. A file without an intensity field reads intensity 0 everywhere, so
-  // R7 must not act on it: both points kept.
+  // Two weak returns (intensity 0) at 10 m, 0.2 deg apart: R1 keeps both, R7 removes both. A
+  // file without an intensity field reads intensity 0 everywhere, so R7 must not act on it.
   Fixture fx;
   const double a = 0.2 * M_PI / 180.0;
   Cloud c;
   c.push_back ({10.f, 0.f, 0.f, 0.f, 1u});
-  c.push_back ({float (10.0 * std::cos (a)), float (10.0 * std::sin (a)), 0.f, 20.f, 0u});
+  c.push_back ({float (10.0 * std::cos (a)), float (10.0 * std::sin (a)), 0.f, 0.f, 1u});
   pcl::PointCloud<pcl::PointXYZ> xyz;
   for (const auto &p : c)
     xyz.push_back ({p.x, p.y, p.z});
@@ -500,7 +499,7 @@ TEST (PcdFilter, RatfWeakReturnsActOnlyOnFilesWithIntensity)
     EXPECT_EQ (r.rc, 0) << r.err;
     return loadJson (fx.dir / "m.json")["points_kept"].get<int> ();
   };
-  EXPECT_EQ (kept ("i", ""), 1);
+  EXPECT_EQ (kept ("i", ""), 0);
   EXPECT_EQ (kept ("i", " --ratf-without weak"), 2);
   EXPECT_EQ (kept ("i", " --ratf-weak-intensity 0"), 2);  // nothing is below 0
   EXPECT_EQ (kept ("xyz", ""), 2);

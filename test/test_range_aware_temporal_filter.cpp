@@ -272,15 +272,15 @@ namespace
     return p;
   }
 
-  // Point 0 at 10 m, azimuth 0, with \a intensity; then strong (intensity 20) ring neighbours at
+  // Point 0 at 10 m, azimuth 0, with \a intensity; then ring neighbours (weak unless told) at
   // the given azimuths, 0.035 m per 0.2 deg, all within R(10 m) = 0.105 m of point 0.
   CloudI
-  returnWithNeighbours (float intensity, std::initializer_list<double> az)
+  returnWithNeighbours (float intensity, std::initializer_list<double> az, float neighbour_intensity = 0.f)
   {
     CloudI c;
     c.push_back (polarI (10.0, 0.0, intensity));
     for (const double a : az)
-      c.push_back (polarI (10.0, a, 20.f));
+      c.push_back (polarI (10.0, a, neighbour_intensity));
     return c;
   }
 
@@ -297,18 +297,36 @@ namespace
 
 TEST (RangeAwareTemporalFilter, R7WeakReturnWithOneNeighbourIsRemovedAStrongOneKept)
 {
-  // One neighbour satisfies R1 (K = 1) but not R7 (K_w = 3): the weak return (intensity 0, below
-  // I_weak = 1) is removed, its strong neighbour kept. The same geometry with a strong return
-  // (intensity 1, at the threshold) keeps both.
+  // Two weak returns (intensity 0, below I_weak = 1) side by side, as two snowflakes: one
+  // neighbour satisfies R1 (K = 1) but not R7 (K_w = 3), both removed. With point 0 strong
+  // (intensity 1, at the threshold) it is kept by R1, and the weak one beside it too: it has a
+  // full-strength neighbour (the edge of a surface).
   FilterI f;
   EXPECT_TRUE (f.getWeakReturns ());
   const auto weak = returnWithNeighbours (0.f, {0.2});
-  EXPECT_EQ (stepI (f, weak), (pcl::Indices{1}));
+  EXPECT_TRUE (stepI (f, weak).empty ());
   EXPECT_EQ (f.getLastReasons ()[0], FilterI::Weak);
-  EXPECT_EQ (f.getLastReasons ()[1], FilterI::Supported);
+  EXPECT_EQ (f.getLastReasons ()[1], FilterI::Weak);
   FilterI g;
   EXPECT_EQ (stepI (g, returnWithNeighbours (1.f, {0.2})), (pcl::Indices{0, 1}));
   EXPECT_EQ (g.getLastReasons ()[0], FilterI::Supported);
+  EXPECT_EQ (g.getLastReasons ()[1], FilterI::Supported);
+}
+
+TEST (RangeAwareTemporalFilter, R7WeakReturnBesideAFullStrengthReturnIsKept)
+{
+  // A weak return with one strong neighbour (a mixed pixel on a surface's edge) is kept; with a
+  // weak neighbour it is not. Beside a strong return it still needs R1's K: with K = 2 one
+  // strong neighbour is not enough.
+  FilterI f;
+  EXPECT_EQ (stepI (f, returnWithNeighbours (0.f, {0.2}, 20.f)), (pcl::Indices{0, 1}));
+  EXPECT_EQ (f.getLastReasons ()[0], FilterI::Supported);
+  FilterI g;
+  EXPECT_FALSE (has (stepI (g, returnWithNeighbours (0.f, {0.2}, 0.5f)), 0));
+  FilterI h;
+  h.setSupport (true, 3.0, 0.1, 2);
+  EXPECT_FALSE (has (stepI (h, returnWithNeighbours (0.f, {0.2}, 20.f)), 0));
+  EXPECT_TRUE (has (stepI (h, returnWithNeighbours (0.f, {-0.2, 0.2}, 20.f)), 0));
 }
 
 TEST (RangeAwareTemporalFilter, R7WeakReturnNeedsKwNeighbours)
@@ -338,10 +356,10 @@ TEST (RangeAwareTemporalFilter, R7NearTheSensorAWeakReturnNeedsWhatAScanLineEndH
   CloudI c;
   c.push_back (polarI (5.0, 0.0, 0.f));
   for (int i = 1; i <= 4; ++i)
-    c.push_back (polarI (5.0, 0.2 * i, 20.f));
+    c.push_back (polarI (5.0, 0.2 * i, 0.f));
   FilterI g;
   EXPECT_FALSE (has (stepI (g, c), 0));
-  c.push_back (polarI (5.0, 1.0, 20.f));
+  c.push_back (polarI (5.0, 1.0, 0.f));
   FilterI h;
   EXPECT_TRUE (has (stepI (h, c), 0));
 }
@@ -353,6 +371,7 @@ TEST (RangeAwareTemporalFilter, R7OffOrNoIntensityKeepsTheWeakReturn)
   FilterI f;
   f.setWeakReturns (false);
   EXPECT_EQ (stepI (f, weak), (pcl::Indices{0, 1}));
+  EXPECT_EQ (f.getLastReasons ()[0], FilterI::Supported);
   // An input whose intensity field is not a measurement (a file without one reads 0).
   FilterI g;
   g.setIntensityValid (false);
@@ -379,7 +398,7 @@ TEST (RangeAwareTemporalFilter, R7BeyondReachAndConfirmedStructureStillKeepWeakR
 
   FilterI g;
   const auto pair = returnWithNeighbours (0.f, {0.2});
-  EXPECT_EQ (stepI (g, pair), (pcl::Indices{1}));  // scan 0: the weak return removed
+  EXPECT_TRUE (stepI (g, pair).empty ());  // scan 0: both weak returns removed
   const CloudI empty_scan;
   for (int s = 1; s < 5; ++s)
     stepI (g, empty_scan);
@@ -397,6 +416,11 @@ TEST (RangeAwareTemporalFilter, R7RawIntensityThresholdFallsAsOneOverRangeSquare
   f.setWeakReturns (true, 8.f, 3, 10.0);
   EXPECT_DOUBLE_EQ (f.weakThreshold (10.0), 8.0);
   EXPECT_DOUBLE_EQ (f.weakThreshold (20.0), 2.0);
-  // Intensity 3 at 10 m is weak (threshold 8), so one neighbour is not enough.
-  EXPECT_EQ (stepI (f, returnWithNeighbours (3.f, {0.2})), (pcl::Indices{1}));
+  // Intensity 3 at 10 m is weak (threshold 8), so one weak neighbour is not enough; at 20 m
+  // (threshold 2) it is not weak.
+  EXPECT_FALSE (has (stepI (f, returnWithNeighbours (3.f, {0.2})), 0));
+  CloudI far;
+  far.push_back (polarI (20.0, 0.0, 3.f));
+  far.push_back (polarI (20.0, 0.2, 0.f));
+  EXPECT_TRUE (has (stepI (f, far), 0));
 }

@@ -72,7 +72,11 @@ namespace arcfilter
     *     at least as many other points within R(rho) as the last return of a scan line has along
     *     its ring, K_w(rho) = max(K_w, floor(R(rho) / (rho dA))) (K_w default 3). That is kappa = 3
     *     where R = kappa rho dA and more near the sensor, where the R_min floor holds more of the
-    *     ring (5 at 5 m for a VLP-16); a particle next to one or two others has 1 or 2.
+    *     ring (5 at 5 m for a VLP-16); a particle next to one or two others has 1 or 2. A weak
+    *     return with at least K neighbours of which one is not weak is kept as R1 keeps it: a
+    *     beam that straddles a surface's edge (mixed pixel) or grazes it also fills only part of
+    *     its footprint, and it lies beside the surface's full returns, while a particle in free
+    *     air has only other particles (weak too) around it.
     *     I_weak is in the sensor's intensity units; the default, 1, is one
     *     step of an 8-bit reflectivity scale on which a white diffuse surface reads 100 (Velodyne
     *     calibrated reflectivity), i.e. darker than any natural surface seen face-on. For a sensor

@@ -236,17 +236,20 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       const float R2 = static_cast<float> (R * R);
       const std::int64_t cx = cellOf (p.x), cy = cellOf (p.y), cz = cellOf (p.z);
       const std::int64_t e = static_cast<std::int64_t> (std::ceil (R / g));
-      const bool is_weak = weak && detail::ratfIntensity (p) < weakThreshold (rho);
+      const double weak_below = weak ? weakThreshold (rho) : 0.0;  // neighbours are within R of rho
+      const bool is_weak = weak && detail::ratfIntensity (p) < weak_below;
       const int need = is_weak ? std::max (k_, weakSupport (rho)) : k_;
       int found = 0;
-      for (std::int64_t dx = -e; dx <= e && found < need; ++dx)
-        for (std::int64_t dy = -e; dy <= e && found < need; ++dy)
-          for (std::int64_t dz = -e; dz <= e && found < need; ++dz)
+      bool beside_surface = false;  // a weak return with a full-strength neighbour
+      auto done = [&] { return found >= need || (beside_surface && found >= k_); };
+      for (std::int64_t dx = -e; dx <= e && !done (); ++dx)
+        for (std::int64_t dy = -e; dy <= e && !done (); ++dy)
+          for (std::int64_t dz = -e; dz <= e && !done (); ++dz)
           {
             const auto it = span.find (detail::ratfPack (cx + dx, cy + dy, cz + dz));
             if (it == span.end ())
               continue;
-            for (std::uint32_t t = it->second.first; t < it->second.second && found < need; ++t)
+            for (std::uint32_t t = it->second.first; t < it->second.second && !done (); ++t)
             {
               const std::uint32_t j = cells[t].second;
               if (j == static_cast<std::uint32_t> (index))
@@ -254,10 +257,13 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
               const PointT &q = (*input_)[j];
               const float ddx = q.x - p.x, ddy = q.y - p.y, ddz = q.z - p.z;
               if (ddx * ddx + ddy * ddy + ddz * ddz <= R2)
+              {
                 ++found;
+                beside_surface = beside_surface || (is_weak && !(detail::ratfIntensity (q) < weak_below));
+              }
             }
           }
-      supported[index] = found >= need ? 1 : (found >= k_ ? 2 : 0);
+      supported[index] = done () ? 1 : (found >= k_ ? 2 : 0);
     }
   }
 
