@@ -71,25 +71,25 @@ namespace arcfilter
     *     A return weaker than I_weak therefore needs the support of a surface instead of R1's K:
     *     at least as many other points within R(rho) as the last return of a scan line has along
     *     its ring, K_w(rho) = max(K_w, floor(R(rho) / (rho dA))) (K_w default 3). That is kappa = 3
-    *     where R = kappa rho dA and more near the sensor, where the R_min floor holds more of the
+    *     where R = kappa rho dA, and more near the sensor, where the R_min floor holds more of the
     *     ring (5 at 5 m for a VLP-16); a particle next to one or two others has 1 or 2. A weak
-    *     return with at least K neighbours of which one is not weak is kept as R1 keeps it: a
-    *     beam that straddles a surface's edge (mixed pixel) or grazes it also fills only part of
-    *     its footprint, and it lies beside the surface's full returns, while a particle in free
-    *     air has only other particles (weak too) around it.
-    *     I_weak is in the sensor's intensity units; the default, 1, is one
-    *     step of an 8-bit reflectivity scale on which a white diffuse surface reads 100 (Velodyne
-    *     calibrated reflectivity), i.e. darker than any natural surface seen face-on. For a sensor
-    *     that reports raw, not range-compensated, intensity, setting a reference range R_ref
-    *     uses LIOR's range form I_weak (R_ref / rho)^2 (a surface's raw intensity falls as
-    *     1 / rho^2, see lior.h). R7 only raises the support a return needs: a weak return that
-    *     lacks it is treated as unsupported, so R2, R3, R5 and R6 still keep it (weak returns on
-    *     confirmed structure stay in multi-scan runs) and R4 is unchanged. Arc returns have no
-    *     predictable intensity, so R7 is never what keeps an arc out or in; it only removes
-    *     more. It acts only on point types with an `intensity` field and only while
-    *     setIntensityValid(true) (a cloud read from a file without intensity reads 0 everywhere).
+    *     return with K neighbours of which one is not weak is kept as R1 keeps it: a beam that
+    *     straddles a surface's edge (mixed pixel) or grazes it also fills only part of its
+    *     footprint, but it lies beside the surface's full returns, while a particle in free air
+    *     has only other particles (weak too) around it.
+    *     I_weak is in the sensor's intensity units. The default, 1, is one step of an 8-bit
+    *     reflectivity scale on which a white diffuse surface reads 100 (Velodyne calibrated
+    *     reflectivity): darker than any natural surface seen face-on. For a sensor that reports
+    *     raw, not range-compensated, intensity, a reference range R_ref gives LIOR's range form
+    *     I_weak (R_ref / rho)^2 (a surface's raw intensity falls as 1 / rho^2, see lior.h).
+    *     R7 only raises the support a return needs: a weak return that lacks it is treated as
+    *     unsupported, so R2, R3, R5 and R6 still keep it (weak returns on confirmed structure
+    *     stay in multi-scan runs) and R4 is unchanged. Arc returns have no predictable intensity,
+    *     so R7 only removes more and no arc is kept out by R7 alone by design. It acts only on
+    *     point types with an `intensity` field and only while setIntensityValid(true) (a cloud
+    *     read from a file without intensity reads 0 everywhere).
     *
-    * A point that is not kept by R1 (and not vetoed by R4), R2, R3, R5 or R6 is removed. Points with a
+    * A point that is not kept by R1 (with R7's demand, and not vetoed by R4), R2, R3, R5 or R6 is removed. Points with a
     * NaN/Inf coordinate are never kept. Decisions are deterministic (no randomness).
     */
   template <typename PointT>
