@@ -255,3 +255,172 @@ TEST (RangeAwareTemporalFilter, NonFiniteNegativeAndDeterminism)
   for (int s = 0; s < 3; ++s)
     EXPECT_EQ (step (a, c), step (b, c));
 }
+
+namespace
+{
+  using CloudI = pcl::PointCloud<pcl::PointXYZI>;
+  using FilterI = arcfilter::RangeAwareTemporalFilter<pcl::PointXYZI>;
+
+  pcl::PointXYZI
+  polarI (double r, double az_deg, float intensity)
+  {
+    pcl::PointXYZI p;
+    p.x = float (r * std::cos (az_deg * kDeg));
+    p.y = float (r * std::sin (az_deg * kDeg));
+    p.z = 0.f;
+    p.intensity = intensity;
+    return p;
+  }
+
+  // Point 0 at 10 m, azimuth 0, with \a intensity; then ring neighbours (weak unless told) at
+  // the given azimuths, 0.035 m per 0.2 deg, all within R(10 m) = 0.105 m of point 0.
+  CloudI
+  returnWithNeighbours (float intensity, std::initializer_list<double> az, float neighbour_intensity = 0.f)
+  {
+    CloudI c;
+    c.push_back (polarI (10.0, 0.0, intensity));
+    for (const double a : az)
+      c.push_back (polarI (10.0, a, neighbour_intensity));
+    return c;
+  }
+
+  pcl::Indices
+  stepI (FilterI &f, const CloudI &c)
+  {
+    CloudI::Ptr p (new CloudI (c));
+    f.setInputCloud (p);
+    pcl::Indices kept;
+    f.filter (kept);
+    return kept;
+  }
+}
+
+TEST (RangeAwareTemporalFilter, R7WeakReturnWithOneNeighbourIsRemovedAStrongOneKept)
+{
+  // Two weak returns (intensity 0, below I_weak = 1) side by side, as two snowflakes: one
+  // neighbour satisfies R1 (K = 1) but not R7 (K_w = 3), both removed. With point 0 strong
+  // (intensity 1, at the threshold) it is kept by R1, and the weak one beside it too: it has a
+  // full-strength neighbour (the edge of a surface).
+  FilterI f;
+  EXPECT_TRUE (f.getWeakReturns ());
+  const auto weak = returnWithNeighbours (0.f, {0.2});
+  EXPECT_TRUE (stepI (f, weak).empty ());
+  EXPECT_EQ (f.getLastReasons ()[0], FilterI::Weak);
+  EXPECT_EQ (f.getLastReasons ()[1], FilterI::Weak);
+  FilterI g;
+  EXPECT_EQ (stepI (g, returnWithNeighbours (1.f, {0.2})), (pcl::Indices{0, 1}));
+  EXPECT_EQ (g.getLastReasons ()[0], FilterI::Supported);
+  EXPECT_EQ (g.getLastReasons ()[1], FilterI::Supported);
+}
+
+TEST (RangeAwareTemporalFilter, R7WeakReturnBesideAFullStrengthReturnIsKept)
+{
+  // A weak return with one strong neighbour (a mixed pixel on a surface's edge) is kept; with a
+  // weak neighbour it is not. Beside a strong return it still needs R1's K: with K = 2 one
+  // strong neighbour is not enough.
+  FilterI f;
+  EXPECT_EQ (stepI (f, returnWithNeighbours (0.f, {0.2}, 20.f)), (pcl::Indices{0, 1}));
+  EXPECT_EQ (f.getLastReasons ()[0], FilterI::Supported);
+  FilterI g;
+  EXPECT_FALSE (has (stepI (g, returnWithNeighbours (0.f, {0.2}, 0.5f)), 0));
+  FilterI h;
+  h.setSupport (true, 3.0, 0.1, 2);
+  EXPECT_FALSE (has (stepI (h, returnWithNeighbours (0.f, {0.2}, 20.f)), 0));
+  EXPECT_TRUE (has (stepI (h, returnWithNeighbours (0.f, {-0.2, 0.2}, 20.f)), 0));
+}
+
+TEST (RangeAwareTemporalFilter, R7WeakReturnNeedsKwNeighbours)
+{
+  // Two neighbours are not enough for a weak return, three are.
+  FilterI f;
+  EXPECT_FALSE (has (stepI (f, returnWithNeighbours (0.f, {-0.2, 0.2})), 0));
+  FilterI g;
+  EXPECT_TRUE (has (stepI (g, returnWithNeighbours (0.f, {-0.2, 0.2, 0.4})), 0));
+  EXPECT_EQ (g.getLastReasons ()[0], FilterI::Supported);
+  // K_w is the least support: with K_w = 4 three neighbours do not suffice.
+  FilterI h;
+  h.setWeakReturns (true, 1.f, 4);
+  EXPECT_FALSE (has (stepI (h, returnWithNeighbours (0.f, {-0.2, 0.2, 0.4})), 0));
+}
+
+TEST (RangeAwareTemporalFilter, R7NearTheSensorAWeakReturnNeedsWhatAScanLineEndHas)
+{
+  // At 5 m R = R_min = 0.1 m holds floor(0.1 / (5 m * 0.2 deg)) = 5 returns of a ring on one
+  // side; at 10 m and beyond R = 3 rho dA holds 3.
+  FilterI f;
+  EXPECT_EQ (f.weakSupport (5.0), 5);
+  EXPECT_EQ (f.weakSupport (10.0), 3);
+  EXPECT_EQ (f.weakSupport (30.0), 3);
+  // A weak return at 5 m on the end of a line of 4 returns (0.0175 m apart) is removed, on the
+  // end of a line of 5 kept.
+  CloudI c;
+  c.push_back (polarI (5.0, 0.0, 0.f));
+  for (int i = 1; i <= 4; ++i)
+    c.push_back (polarI (5.0, 0.2 * i, 0.f));
+  FilterI g;
+  EXPECT_FALSE (has (stepI (g, c), 0));
+  c.push_back (polarI (5.0, 1.0, 0.f));
+  FilterI h;
+  EXPECT_TRUE (has (stepI (h, c), 0));
+}
+
+TEST (RangeAwareTemporalFilter, R7OffOrNoIntensityKeepsTheWeakReturn)
+{
+  const auto weak = returnWithNeighbours (0.f, {0.2});
+  // The ablation switch.
+  FilterI f;
+  f.setWeakReturns (false);
+  EXPECT_EQ (stepI (f, weak), (pcl::Indices{0, 1}));
+  EXPECT_EQ (f.getLastReasons ()[0], FilterI::Supported);
+  // An input whose intensity field is not a measurement (a file without one reads 0).
+  FilterI g;
+  g.setIntensityValid (false);
+  EXPECT_EQ (stepI (g, weak), (pcl::Indices{0, 1}));
+  // A point type without intensity: the same geometry, both kept by R1.
+  Cloud c;
+  for (const auto &p : weak)
+    c.push_back (pcl::PointXYZ (p.x, p.y, p.z));
+  Filter x;
+  EXPECT_EQ (step (x, c), (pcl::Indices{0, 1}));
+  EXPECT_EQ (x.getLastReasons ()[0], Filter::Supported);
+}
+
+TEST (RangeAwareTemporalFilter, R7BeyondReachAndConfirmedStructureStillKeepWeakReturns)
+{
+  // R7 only raises the support a return needs: a weak pair beyond the 40 m reach is kept by R5,
+  // and a weak pair seen P = 5 scans apart confirms its voxel (R3) and is kept from then on (R2).
+  FilterI f;
+  CloudI far;
+  far.push_back (polarI (60.0, 0.0, 0.f));
+  far.push_back (polarI (60.0, 0.2, 0.f));
+  EXPECT_EQ (stepI (f, far), (pcl::Indices{0, 1}));
+  EXPECT_EQ (f.getLastReasons ()[0], FilterI::BeyondReach);
+
+  FilterI g;
+  const auto pair = returnWithNeighbours (0.f, {0.2});
+  EXPECT_TRUE (stepI (g, pair).empty ());  // scan 0: both weak returns removed
+  const CloudI empty_scan;
+  for (int s = 1; s < 5; ++s)
+    stepI (g, empty_scan);
+  EXPECT_EQ (stepI (g, pair), (pcl::Indices{0, 1}));  // scan 5: confirmed
+  EXPECT_EQ (g.getLastReasons ()[0], FilterI::Confirmed);
+  EXPECT_EQ (stepI (g, pair), (pcl::Indices{0, 1}));  // scan 6: persistent
+  EXPECT_EQ (g.getLastReasons ()[0], FilterI::Persistent);
+}
+
+TEST (RangeAwareTemporalFilter, R7RawIntensityThresholdFallsAsOneOverRangeSquared)
+{
+  FilterI f;
+  EXPECT_DOUBLE_EQ (f.weakThreshold (5.0), 1.0);   // range-compensated: the same at every range
+  EXPECT_DOUBLE_EQ (f.weakThreshold (50.0), 1.0);
+  f.setWeakReturns (true, 8.f, 3, 10.0);
+  EXPECT_DOUBLE_EQ (f.weakThreshold (10.0), 8.0);
+  EXPECT_DOUBLE_EQ (f.weakThreshold (20.0), 2.0);
+  // Intensity 3 at 10 m is weak (threshold 8), so one weak neighbour is not enough; at 20 m
+  // (threshold 2) it is not weak.
+  EXPECT_FALSE (has (stepI (f, returnWithNeighbours (3.f, {0.2})), 0));
+  CloudI far;
+  far.push_back (polarI (20.0, 0.0, 3.f));
+  far.push_back (polarI (20.0, 0.2, 0.f));
+  EXPECT_TRUE (has (stepI (f, far), 0));
+}

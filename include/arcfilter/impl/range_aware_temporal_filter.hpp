@@ -5,7 +5,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <numeric>
+
+#include <pcl/type_traits.h>
 
 namespace arcfilter
 {
@@ -18,6 +21,16 @@ namespace arcfilter
       return (std::uint64_t ((x + o) & 0x1FFFFF) << 42) | (std::uint64_t ((y + o) & 0x1FFFFF) << 21) |
              std::uint64_t ((z + o) & 0x1FFFFF);
     }
+
+    // R7 reads the intensity only of point types that have one.
+    template <typename PointT> inline float
+    ratfIntensity (const PointT &p)
+    {
+      if constexpr (pcl::traits::has_intensity_v<PointT>)
+        return p.intensity;
+      else
+        return std::numeric_limits<float>::infinity ();
+    }
   }
 }
 
@@ -25,6 +38,24 @@ template <typename PointT> std::uint32_t
 arcfilter::RangeAwareTemporalFilter<PointT>::persistenceScans () const
 {
   return static_cast<std::uint32_t> (std::max (1.0, std::ceil (tau_persist_ * sensor_.scan_rate - 1e-9)));
+}
+
+template <typename PointT> double
+arcfilter::RangeAwareTemporalFilter<PointT>::weakThreshold (double rho) const
+{
+  if (!(weak_reference_range_ > 0.0))
+    return weak_intensity_;
+  const double q = weak_reference_range_ / std::max (rho, 1e-3);
+  return weak_intensity_ * q * q;
+}
+
+template <typename PointT> int
+arcfilter::RangeAwareTemporalFilter<PointT>::weakSupport (double rho) const
+{
+  // Returns of one ring within R(rho) on one side of a point: what the end of a scan line has.
+  const double step = std::max (rho, 1e-3) * sensor_.azimuth_step;
+  const double line = std::floor (supportRadius (rho) / step + 1e-9);
+  return static_cast<int> (std::max (static_cast<double> (weak_k_), std::min (line, 1000.0)));
 }
 
 template <typename PointT> void
@@ -212,7 +243,9 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       ids.push_back (static_cast<std::uint32_t> (i));
   }
 
-  // R1: in-scan support within R(rho) through a hash grid of cell g.
+  // R1: in-scan support within R(rho) through a hash grid of cell g. R7 raises the number of
+  // neighbours a weak return needs to K_w; supported[i] = 2 marks a return that R1 alone keeps.
+  const bool weak = weak_on_ && intensity_valid_ && pcl::traits::has_intensity_v<PointT>;
   std::vector<std::uint8_t> supported (n, 0);
   if (support_ && !ids.empty ())
   {
@@ -248,15 +281,20 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       const float R2 = static_cast<float> (R * R);
       const std::int64_t cx = cellOf (p.x), cy = cellOf (p.y), cz = cellOf (p.z);
       const std::int64_t e = static_cast<std::int64_t> (std::ceil (R / g));
+      const double weak_below = weak ? weakThreshold (rho) : 0.0;  // neighbours are within R of rho
+      const bool is_weak = weak && detail::ratfIntensity (p) < weak_below;
+      const int need = is_weak ? std::max (k_, weakSupport (rho)) : k_;
       int found = 0;
-      for (std::int64_t dx = -e; dx <= e && found < k_; ++dx)
-        for (std::int64_t dy = -e; dy <= e && found < k_; ++dy)
-          for (std::int64_t dz = -e; dz <= e && found < k_; ++dz)
+      bool beside_surface = false;  // a weak return with a full-strength neighbour
+      auto done = [&] { return found >= need || (beside_surface && found >= k_); };
+      for (std::int64_t dx = -e; dx <= e && !done (); ++dx)
+        for (std::int64_t dy = -e; dy <= e && !done (); ++dy)
+          for (std::int64_t dz = -e; dz <= e && !done (); ++dz)
           {
             const auto it = span.find (detail::ratfPack (cx + dx, cy + dy, cz + dz));
             if (it == span.end ())
               continue;
-            for (std::uint32_t t = it->second.first; t < it->second.second && found < k_; ++t)
+            for (std::uint32_t t = it->second.first; t < it->second.second && !done (); ++t)
             {
               const std::uint32_t j = cells[t].second;
               if (j == static_cast<std::uint32_t> (index))
@@ -264,10 +302,13 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
               const PointT &q = (*input_)[j];
               const float ddx = q.x - p.x, ddy = q.y - p.y, ddz = q.z - p.z;
               if (ddx * ddx + ddy * ddy + ddz * ddz <= R2)
+              {
                 ++found;
+                beside_surface = beside_surface || (is_weak && !(detail::ratfIntensity (q) < weak_below));
+              }
             }
           }
-      supported[index] = found >= k_;
+      supported[index] = done () ? 1 : (found >= k_ ? 2 : 0);
     }
   }
 
@@ -307,10 +348,10 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       if (confirmation_ && known && it->second.seen && it->second.last + forget >= scan_ &&
           scan_ >= it->second.first + P)
         reason = Confirmed;
-      else if ((support_ && supported[index]) ||
+      else if ((support_ && supported[index] == 1) ||
                (reach_on_ && (pw - origin).norm () > reach_))
       {
-        reason = (support_ && supported[index]) ? Supported : BeyondReach;
+        reason = (support_ && supported[index] == 1) ? Supported : BeyondReach;
         if (free_space_)
         {
           if (freeSpaceSays (pw, 2, false))  // passes >= 2 and passes > hits
@@ -340,6 +381,8 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         if (near)
           reason = Adjacent;
       }
+      if (reason == Unsupported && supported[index] == 2)
+        reason = Weak;  // diagnostics: R1 alone would have kept it
     }
     reasons_[index] = reason;
   }
