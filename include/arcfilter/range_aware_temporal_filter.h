@@ -9,6 +9,8 @@
 #include <Eigen/Geometry>
 #include <pcl/filters/filter_indices.h>
 
+#include <arcfilter/voxel_grid_index.h>
+
 namespace arcfilter
 {
   /** \brief Range-aware temporal filter (RATF): keeps transient arc returns out of the map at
@@ -233,6 +235,8 @@ namespace arcfilter
       std::unordered_map<std::uint64_t, Voxel> voxels_;
       std::deque<RangeImage> images_;
       std::vector<std::uint8_t> reasons_;
+      VoxelGridIndex support_grid_;  // R1's, rebuilt per scan (keeps its allocations)
+      std::vector<std::uint32_t> support_pos_;
   };
 }
 

@@ -243,74 +243,41 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       ids.push_back (static_cast<std::uint32_t> (i));
   }
 
-  // R1: in-scan support within R(rho) through a hash grid of cell g. R7 raises the number of
-  // neighbours a weak return needs to K_w; supported[i] = 2 marks a return that R1 alone keeps.
+  // R1: in-scan support within R(rho), looked up only for the returns that need it (most fall
+  // in confirmed voxels), on a grid of every finite return of the scan. Its cell is R at the arc
+  // reach, so one layer of cells covers every return that R5 does not keep anyway. R7 raises the
+  // number of neighbours a weak return needs to K_w; support 2 marks a return that R1 alone keeps.
   const bool weak = weak_on_ && intensity_valid_ && pcl::traits::has_intensity_v<PointT>;
-  std::vector<std::uint8_t> supported (n, 0);
   if (support_ && !ids.empty ())
   {
-    const double g = std::max (r_min_, 0.25);
-    std::vector<std::pair<std::uint64_t, std::uint32_t> > cells;
-    cells.reserve (ids.size ());
-    auto cellOf = [g] (float v) { return static_cast<std::int64_t> (std::floor (v / g)); };
-    for (auto i : ids)
-    {
-      const PointT &p = (*input_)[i];
-      cells.emplace_back (detail::ratfPack (cellOf (p.x), cellOf (p.y), cellOf (p.z)), i);
-    }
-    std::sort (cells.begin (), cells.end ());
-    std::unordered_map<std::uint64_t, std::pair<std::uint32_t, std::uint32_t> > span;
-    span.reserve (cells.size ());
-    for (std::uint32_t a = 0; a < cells.size ();)
-    {
-      std::uint32_t b = a;
-      while (b < cells.size () && cells[b].first == cells[a].first)
-        ++b;
-      span.emplace (cells[a].first, std::make_pair (a, b));
-      a = b;
-    }
-    for (const auto index : *indices_)
-    {
-      if (index < 0 || static_cast<std::size_t> (index) >= n)
-        continue;
-      const PointT &p = (*input_)[index];
-      if (!(std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z)))
-        continue;
-      const double rho = (p.getVector3fMap () - origin).norm ();
-      const double R = supportRadius (rho);
-      const float R2 = static_cast<float> (R * R);
-      const std::int64_t cx = cellOf (p.x), cy = cellOf (p.y), cz = cellOf (p.z);
-      const std::int64_t e = static_cast<std::int64_t> (std::ceil (R / g));
-      const double weak_below = weak ? weakThreshold (rho) : 0.0;  // neighbours are within R of rho
-      const bool is_weak = weak && detail::ratfIntensity (p) < weak_below;
-      const int need = is_weak ? std::max (k_, weakSupport (rho)) : k_;
-      int found = 0;
-      bool beside_surface = false;  // a weak return with a full-strength neighbour
-      auto done = [&] { return found >= need || (beside_surface && found >= k_); };
-      for (std::int64_t dx = -e; dx <= e && !done (); ++dx)
-        for (std::int64_t dy = -e; dy <= e && !done (); ++dy)
-          for (std::int64_t dz = -e; dz <= e && !done (); ++dz)
-          {
-            const auto it = span.find (detail::ratfPack (cx + dx, cy + dy, cz + dz));
-            if (it == span.end ())
-              continue;
-            for (std::uint32_t t = it->second.first; t < it->second.second && !done (); ++t)
-            {
-              const std::uint32_t j = cells[t].second;
-              if (j == static_cast<std::uint32_t> (index))
-                continue;
-              const PointT &q = (*input_)[j];
-              const float ddx = q.x - p.x, ddy = q.y - p.y, ddz = q.z - p.z;
-              if (ddx * ddx + ddy * ddy + ddz * ddz <= R2)
-              {
-                ++found;
-                beside_surface = beside_surface || (is_weak && !(detail::ratfIntensity (q) < weak_below));
-              }
-            }
-          }
-      supported[index] = done () ? 1 : (found >= k_ ? 2 : 0);
-    }
+    support_grid_.build (reinterpret_cast<const float *> (&(*input_)[0]), sizeof (PointT) / sizeof (float),
+                         ids.data (), ids.size (), std::max (r_min_, supportRadius (reach_)));
+    support_pos_.resize (n);
+    for (std::uint32_t t = 0; t < support_grid_.size (); ++t)
+      support_pos_[support_grid_.ids ()[t]] = t;
   }
+  auto supportOf = [&] (pcl::index_t index) -> std::uint8_t {
+    if (!support_)
+      return 0;
+    const PointT &p = (*input_)[index];
+    const double rho = (p.getVector3fMap () - origin).norm ();
+    const double R = supportRadius (rho);
+    const float R2 = static_cast<float> (R * R);
+    const double weak_below = weak ? weakThreshold (rho) : 0.0;  // neighbours are within R of rho
+    const bool is_weak = weak && detail::ratfIntensity (p) < weak_below;
+    const int need = is_weak ? std::max (k_, weakSupport (rho)) : k_;
+    int found = 0;
+    bool beside_surface = false;  // a weak return with a full-strength neighbour
+    auto done = [&] { return found >= need || (beside_surface && found >= k_); };
+    if (!done ())
+      support_grid_.forEachNear (support_pos_[index], static_cast<double> (R2), [&] (std::uint32_t j) {
+        ++found;
+        beside_surface = beside_surface ||
+                         (is_weak && !(detail::ratfIntensity ((*input_)[support_grid_.ids ()[j]]) < weak_below));
+        return done ();
+      });
+    return done () ? 1 : (found >= k_ ? 2 : 0);
+  };
 
   // Decisions.
   const std::uint32_t P = persistenceScans ();
@@ -330,7 +297,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     auto it = voxels_.find (k);
     const bool known = it != voxels_.end ();
     bool confirmed = known && it->second.confirmed && persistence_;
-    std::uint8_t reason = Unsupported;
+    std::uint8_t reason = Unsupported, support = 0;
     if (confirmed)
     {
       reason = Persistent;
@@ -348,10 +315,9 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       if (confirmation_ && known && it->second.seen && it->second.last + forget >= scan_ &&
           scan_ >= it->second.first + P)
         reason = Confirmed;
-      else if ((support_ && supported[index] == 1) ||
-               (reach_on_ && (pw - origin).norm () > reach_))
+      else if ((support = supportOf (index)) == 1 || (reach_on_ && (pw - origin).norm () > reach_))
       {
-        reason = (support_ && supported[index] == 1) ? Supported : BeyondReach;
+        reason = support == 1 ? Supported : BeyondReach;
         if (free_space_)
         {
           if (freeSpaceSays (pw, 2, false))  // passes >= 2 and passes > hits
@@ -381,7 +347,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         if (near)
           reason = Adjacent;
       }
-      if (reason == Unsupported && supported[index] == 2)
+      if (reason == Unsupported && support == 2)
         reason = Weak;  // diagnostics: R1 alone would have kept it
     }
     reasons_[index] = reason;
