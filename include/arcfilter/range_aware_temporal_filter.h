@@ -199,16 +199,22 @@ namespace arcfilter
         bool seen = false;        // first/last are valid
         bool confirmed = false;
       };
+      struct Pixel
+      {
+        float x, y, z;  // the return's direction (unit)
+        float r;        // its range; 0: no return
+      };
       struct RangeImage
       {
         Eigen::Matrix3f to_sensor;   // world -> sensor rotation
         Eigen::Vector3f origin;
         int rings = 0, cols = 0;
         std::vector<double> ring_bounds;  // sin of the elevations between rings -2 .. rings + 1
-        std::vector<float> range;    // 0: no return
-        std::vector<Eigen::Vector3f> dir;
+        std::vector<Pixel> pixels;   // ring-major
+        std::vector<float> ring_z;   // per ring: lowest and highest z of its rays' directions
       };
-      void pixelOf (const Eigen::Vector3f &d, const RangeImage &im, int &ring, int &col) const;
+      int ringOf (const Eigen::Vector3f &d, const RangeImage &im) const;
+      int columnOf (const Eigen::Vector3f &d, const RangeImage &im) const;
       /** One past scan's vote on world point pw: 0 none, 1 pass, 2 hit. */
       int freeSpaceVote (const RangeImage &im, const Eigen::Vector3f &pw) const;
       /** passes >= min_passes and (no hit, or passes > hits), stopping once settled. */

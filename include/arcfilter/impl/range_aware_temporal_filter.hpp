@@ -82,20 +82,25 @@ arcfilter::RangeAwareTemporalFilter<PointT>::voxelOf (const Eigen::Vector3f &p) 
           static_cast<std::int64_t> (std::floor (p.z () / voxel_))};
 }
 
-template <typename PointT> void
-arcfilter::RangeAwareTemporalFilter<PointT>::pixelOf (const Eigen::Vector3f &d, const RangeImage &im, int &ring, int &col) const
+template <typename PointT> int
+arcfilter::RangeAwareTemporalFilter<PointT>::ringOf (const Eigen::Vector3f &d, const RangeImage &im) const
 {
   // ring = lround((el - el_min) / dE), found among the ring boundaries in sin(el) so that no
   // arcsine is needed: el >= B <=> z >= sin(B) |d|. Rings beyond [-1, rings] see no pixel of
   // the image, so they collapse to -2 and rings + 1.
   const double n = std::sqrt (double (d.x ()) * d.x () + double (d.y ()) * d.y () + double (d.z ()) * d.z ());
   const double sz = double (d.z ()) / n;
-  ring = static_cast<int> (std::upper_bound (im.ring_bounds.begin (), im.ring_bounds.end (), sz) -
+  return static_cast<int> (std::upper_bound (im.ring_bounds.begin (), im.ring_bounds.end (), sz) -
                            im.ring_bounds.begin ()) - 2;
+}
+
+template <typename PointT> int
+arcfilter::RangeAwareTemporalFilter<PointT>::columnOf (const Eigen::Vector3f &d, const RangeImage &im) const
+{
   double az = std::atan2 (double (d.y ()), double (d.x ()));
   if (az < 0)
     az += 2 * M_PI;
-  col = static_cast<int> (std::lround (az / sensor_.azimuth_step)) % im.cols;
+  return static_cast<int> (std::lround (az / sensor_.azimuth_step)) % im.cols;
 }
 
 template <typename PointT> void
@@ -124,23 +129,40 @@ arcfilter::RangeAwareTemporalFilter<PointT>::buildImage (const std::vector<Eigen
   im.ring_bounds.clear ();
   for (int j = -1; j <= im.rings + 1; ++j)
     im.ring_bounds.push_back (std::sin (std::min (M_PI / 2, std::max (-M_PI / 2, el_min + (j - 0.5) * de))));
-  im.range.assign (static_cast<std::size_t> (im.rings) * im.cols, 0.f);
-  im.dir.assign (im.range.size (), Eigen::Vector3f::Zero ());
+  im.pixels.assign (static_cast<std::size_t> (im.rings) * im.cols, Pixel{0.f, 0.f, 0.f, 0.f});
   for (const auto &p : pts)
   {
     const float r = p.norm ();
     if (!(r > 0.f))
       continue;
-    int ring, col;
-    pixelOf (p, im, ring, col);
+    const int ring = ringOf (p, im);
     if (ring < 0 || ring >= im.rings)
       continue;
-    const std::size_t k = static_cast<std::size_t> (ring) * im.cols + col;
-    if (im.range[k] == 0.f || r < im.range[k])  // keep the nearest return (conservative for "pass")
+    Pixel &px = im.pixels[static_cast<std::size_t> (ring) * im.cols + columnOf (p, im)];
+    if (px.r == 0.f || r < px.r)  // keep the nearest return (conservative for "pass")
     {
-      im.range[k] = r;
-      im.dir[k] = p / r;
+      const Eigen::Vector3f d = p / r;
+      px = Pixel{d.x (), d.y (), d.z (), r};
     }
+  }
+  // The span of the rays' z (sin of elevation) per ring: a laser's rays share one elevation in
+  // the sensor frame, so a point whose direction is farther than a footprint from that span
+  // cannot be covered by any ray of the ring.
+  im.ring_z.assign (2 * static_cast<std::size_t> (im.rings), 0.f);
+  for (int ring = 0; ring < im.rings; ++ring)
+  {
+    float lo = std::numeric_limits<float>::infinity (), hi = -lo;
+    for (int col = 0; col < im.cols; ++col)
+    {
+      const Pixel &px = im.pixels[static_cast<std::size_t> (ring) * im.cols + col];
+      if (px.r != 0.f)
+      {
+        lo = std::min (lo, px.z);
+        hi = std::max (hi, px.z);
+      }
+    }
+    im.ring_z[2 * ring] = lo;
+    im.ring_z[2 * ring + 1] = hi;
   }
 }
 
@@ -163,25 +185,38 @@ arcfilter::RangeAwareTemporalFilter<PointT>::freeSpaceVote (const RangeImage &im
                                 : 4.0 * std::sin (theta / 2) * std::sin (theta / 2);
   const float chord2 = static_cast<float> (s2);
   const double tol = supportRadius (rho);
-  int ring, col;
-  pixelOf (d, im, ring, col);
-  bool pass = false, hit = false;
+  const int ring = ringOf (d, im);
+  // Rings whose rays all differ from d by more than the chord in z alone (a lower bound of the
+  // chord, with room for float rounding) cannot cover p: skip them, and the azimuth with them.
+  const float reach = std::sqrt (chord2) * (1.0f + 1e-4f) + 1e-6f;
+  bool rows[3] = {false, false, false}, any = false;
   for (int dr = -1; dr <= 1; ++dr)
   {
     const int rr = ring + dr;
     if (rr < 0 || rr >= im.rings)
       continue;
+    rows[dr + 1] = d.z () >= im.ring_z[2 * rr] - reach && d.z () <= im.ring_z[2 * rr + 1] + reach;
+    any = any || rows[dr + 1];
+  }
+  if (!any)
+    return 0;
+  const int col = columnOf (d, im);
+  bool pass = false, hit = false;
+  for (int dr = -1; dr <= 1; ++dr)
+  {
+    if (!rows[dr + 1])
+      continue;
+    const Pixel *row = im.pixels.data () + static_cast<std::size_t> (ring + dr) * im.cols;
     for (int dc = -1; dc <= 1; ++dc)
     {
       int cc = col + dc;  // col is in [0, cols): wrap without a division
       cc = cc < 0 ? cc + im.cols : (cc >= im.cols ? cc - im.cols : cc);
-      const std::size_t k = static_cast<std::size_t> (rr) * im.cols + cc;
-      const float r = im.range[k];
-      if (r == 0.f || (im.dir[k] - d).squaredNorm () > chord2)
+      const Pixel &px = row[cc];
+      if (px.r == 0.f || (Eigen::Vector3f (px.x, px.y, px.z) - d).squaredNorm () > chord2)
         continue;  // no return, or the ray's footprint does not cover p
-      if (r > rho + tol)
+      if (px.r > rho + tol)
         pass = true;
-      else if (r >= rho - tol)
+      else if (px.r >= rho - tol)
         hit = true;
     }
   }
