@@ -243,6 +243,7 @@ namespace arcfilter
       std::vector<std::uint8_t> reasons_;
       VoxelGridIndex support_grid_;  // R1's, rebuilt per scan (keeps its allocations)
       std::vector<std::uint32_t> support_pos_;
+      std::vector<Eigen::Vector3f> local_;  // the scan in its sensor frame, for its range image
   };
 }
 

@@ -424,14 +424,20 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   // Store this scan as a range image for later scans.
   if (free_space_ && window_ > 0)
   {
-    std::vector<Eigen::Vector3f> local;
-    local.reserve (ids.size ());
+    local_.clear ();
     for (auto i : ids)
-      local.push_back (to_sensor * ((*input_)[i].getVector3fMap () - origin));
+      local_.push_back (to_sensor * ((*input_)[i].getVector3fMap () - origin));
+    // The image that leaves the window lends its storage to the new one: a KITTI-size image is
+    // megabytes, and a fresh one per scan went to page faults.
     RangeImage im;
+    if (images_.size () >= window_)
+    {
+      im = std::move (images_.front ());
+      images_.pop_front ();
+    }
     im.to_sensor = to_sensor;
     im.origin = origin;
-    buildImage (local, im);
+    buildImage (local_, im);
     images_.push_back (std::move (im));
     while (images_.size () > window_)
       images_.pop_front ();
