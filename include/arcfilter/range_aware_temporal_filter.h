@@ -210,7 +210,8 @@ namespace arcfilter
         Eigen::Vector3f origin;
         int rings = 0, cols = 0;
         std::vector<double> ring_bounds;  // sin of the elevations between rings -2 .. rings + 1
-        std::vector<Pixel> pixels;   // ring-major
+        std::vector<Pixel> pixels;   // the rows of the rings that hold a return
+        std::vector<std::size_t> row_start;  // per ring: its row in pixels (rings with a return)
         std::vector<float> ring_z;   // per ring: lowest and highest z of its rays' directions
       };
       int ringOf (const Eigen::Vector3f &d, const RangeImage &im) const;
@@ -219,7 +220,7 @@ namespace arcfilter
       int freeSpaceVote (const RangeImage &im, const Eigen::Vector3f &pw) const;
       /** passes >= min_passes and (no hit, or passes > hits), stopping once settled. */
       bool freeSpaceSays (const Eigen::Vector3f &pw, int min_passes, bool any_hit_clears) const;
-      void buildImage (const std::vector<Eigen::Vector3f> &pts, RangeImage &im) const;
+      void buildImage (const std::vector<Eigen::Vector3f> &pts, RangeImage &im);
       std::array<std::int64_t, 3> voxelOf (const Eigen::Vector3f &p) const;
 
       Sensor sensor_;
@@ -244,6 +245,7 @@ namespace arcfilter
       VoxelGridIndex support_grid_;  // R1's, rebuilt per scan (keeps its allocations)
       std::vector<std::uint32_t> support_pos_;
       std::vector<Eigen::Vector3f> local_;  // the scan in its sensor frame, for its range image
+      std::vector<int> ring_scratch_;
   };
 }
 

@@ -104,7 +104,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::columnOf (const Eigen::Vector3f &d,
 }
 
 template <typename PointT> void
-arcfilter::RangeAwareTemporalFilter<PointT>::buildImage (const std::vector<Eigen::Vector3f> &pts, RangeImage &im) const
+arcfilter::RangeAwareTemporalFilter<PointT>::buildImage (const std::vector<Eigen::Vector3f> &pts, RangeImage &im)
 {
   // pts are in the sensor frame.
   im.cols = std::max (1, static_cast<int> (std::lround (2 * M_PI / sensor_.azimuth_step)));
@@ -129,40 +129,50 @@ arcfilter::RangeAwareTemporalFilter<PointT>::buildImage (const std::vector<Eigen
   im.ring_bounds.clear ();
   for (int j = -1; j <= im.rings + 1; ++j)
     im.ring_bounds.push_back (std::sin (std::min (M_PI / 2, std::max (-M_PI / 2, el_min + (j - 0.5) * de))));
-  im.pixels.assign (static_cast<std::size_t> (im.rings) * im.cols, Pixel{0.f, 0.f, 0.f, 0.f});
-  for (const auto &p : pts)
+  // Only rings that hold a return get a row of pixels: a particle far above the scan's rings
+  // stretches the elevation span, and a dense image of it was tens of megabytes per scan.
+  // The span of the rays' z (sin of elevation) per ring: a laser's rays share one elevation in
+  // the sensor frame, so a point whose direction is farther than a footprint from that span
+  // cannot be covered by any ray of the ring (an empty ring's span is empty).
+  ring_scratch_.resize (pts.size ());
+  im.ring_z.assign (2 * static_cast<std::size_t> (im.rings), std::numeric_limits<float>::infinity ());
+  for (int ring = 0; ring < im.rings; ++ring)
+    im.ring_z[2 * ring + 1] = -std::numeric_limits<float>::infinity ();
+  for (std::size_t i = 0; i < pts.size (); ++i)
   {
+    const Eigen::Vector3f &p = pts[i];
     const float r = p.norm ();
-    if (!(r > 0.f))
-      continue;
-    const int ring = ringOf (p, im);
+    int ring = -1;
+    if (r > 0.f)
+      ring = ringOf (p, im);
     if (ring < 0 || ring >= im.rings)
+      ring = -1;
+    else
+    {
+      const float z = p.z () / r;
+      im.ring_z[2 * ring] = std::min (im.ring_z[2 * ring], z);
+      im.ring_z[2 * ring + 1] = std::max (im.ring_z[2 * ring + 1], z);
+    }
+    ring_scratch_[i] = ring;
+  }
+  im.row_start.assign (static_cast<std::size_t> (im.rings), 0);
+  std::size_t rows = 0;
+  for (int ring = 0; ring < im.rings; ++ring)
+    if (im.ring_z[2 * ring] <= im.ring_z[2 * ring + 1])
+      im.row_start[ring] = rows++ * static_cast<std::size_t> (im.cols);
+  im.pixels.assign (rows * static_cast<std::size_t> (im.cols), Pixel{0.f, 0.f, 0.f, 0.f});
+  for (std::size_t i = 0; i < pts.size (); ++i)
+  {
+    if (ring_scratch_[i] < 0)
       continue;
-    Pixel &px = im.pixels[static_cast<std::size_t> (ring) * im.cols + columnOf (p, im)];
+    const Eigen::Vector3f &p = pts[i];
+    const float r = p.norm ();
+    Pixel &px = im.pixels[im.row_start[ring_scratch_[i]] + columnOf (p, im)];
     if (px.r == 0.f || r < px.r)  // keep the nearest return (conservative for "pass")
     {
       const Eigen::Vector3f d = p / r;
       px = Pixel{d.x (), d.y (), d.z (), r};
     }
-  }
-  // The span of the rays' z (sin of elevation) per ring: a laser's rays share one elevation in
-  // the sensor frame, so a point whose direction is farther than a footprint from that span
-  // cannot be covered by any ray of the ring.
-  im.ring_z.assign (2 * static_cast<std::size_t> (im.rings), 0.f);
-  for (int ring = 0; ring < im.rings; ++ring)
-  {
-    float lo = std::numeric_limits<float>::infinity (), hi = -lo;
-    for (int col = 0; col < im.cols; ++col)
-    {
-      const Pixel &px = im.pixels[static_cast<std::size_t> (ring) * im.cols + col];
-      if (px.r != 0.f)
-      {
-        lo = std::min (lo, px.z);
-        hi = std::max (hi, px.z);
-      }
-    }
-    im.ring_z[2 * ring] = lo;
-    im.ring_z[2 * ring + 1] = hi;
   }
 }
 
@@ -206,7 +216,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::freeSpaceVote (const RangeImage &im
   {
     if (!rows[dr + 1])
       continue;
-    const Pixel *row = im.pixels.data () + static_cast<std::size_t> (ring + dr) * im.cols;
+    const Pixel *row = im.pixels.data () + im.row_start[ring + dr];  // a ring with rays (rows[] said so)
     for (int dc = -1; dc <= 1; ++dc)
     {
       int cc = col + dc;  // col is in [0, cols): wrap without a division
