@@ -369,9 +369,24 @@ namespace arcfilter
     std::ifstream f (file, std::ios::binary);
     if (!f)
       throw InputError (file, std::string ("cannot open: ") + std::strerror (errno));
-    std::string bytes ((std::istreambuf_iterator<char> (f)), std::istreambuf_iterator<char> ());
+    // Bulk reads into a buffer of the file's size: an istreambuf_iterator copies a byte at a
+    // time, which cost more than parsing the scan. The loop still takes a file that grew.
+    std::string bytes;
+    std::error_code size_ec;
+    const auto size = fs::file_size (file, size_ec);
+    bytes.resize (std::max<std::size_t> (size_ec ? 0 : static_cast<std::size_t> (size) + 1, 1 << 16));
+    std::size_t used = 0;
+    for (;;)
+    {
+      f.read (&bytes[used], static_cast<std::streamsize> (bytes.size () - used));
+      used += static_cast<std::size_t> (f.gcount ());
+      if (!f)
+        break;  // end of file (or an error, told apart below)
+      bytes.resize (2 * bytes.size ());
+    }
     if (f.bad ())
       throw InputError (file, "read error");
+    bytes.resize (used);
     parseScan (bytes, file, scan);
   }
 
