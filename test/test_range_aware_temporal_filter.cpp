@@ -29,10 +29,10 @@ namespace
       c.push_back (polar (r, a));
   }
 
-  pcl::Indices
-  step (Filter &f, const Cloud &c)
+  template <typename F, typename C> pcl::Indices
+  step (F &f, const C &c)
   {
-    Cloud::Ptr p (new Cloud (c));
+    typename C::Ptr p (new C (c));
     f.setInputCloud (p);
     pcl::Indices kept;
     f.filter (kept);
@@ -284,15 +284,6 @@ namespace
     return c;
   }
 
-  pcl::Indices
-  stepI (FilterI &f, const CloudI &c)
-  {
-    CloudI::Ptr p (new CloudI (c));
-    f.setInputCloud (p);
-    pcl::Indices kept;
-    f.filter (kept);
-    return kept;
-  }
 }
 
 TEST (RangeAwareTemporalFilter, R7WeakReturnWithOneNeighbourIsRemovedAStrongOneKept)
@@ -304,11 +295,11 @@ TEST (RangeAwareTemporalFilter, R7WeakReturnWithOneNeighbourIsRemovedAStrongOneK
   FilterI f;
   EXPECT_TRUE (f.getWeakReturns ());
   const auto weak = returnWithNeighbours (0.f, {0.2});
-  EXPECT_TRUE (stepI (f, weak).empty ());
+  EXPECT_TRUE (step (f, weak).empty ());
   EXPECT_EQ (f.getLastReasons ()[0], FilterI::Weak);
   EXPECT_EQ (f.getLastReasons ()[1], FilterI::Weak);
   FilterI g;
-  EXPECT_EQ (stepI (g, returnWithNeighbours (1.f, {0.2})), (pcl::Indices{0, 1}));
+  EXPECT_EQ (step (g, returnWithNeighbours (1.f, {0.2})), (pcl::Indices{0, 1}));
   EXPECT_EQ (g.getLastReasons ()[0], FilterI::Supported);
   EXPECT_EQ (g.getLastReasons ()[1], FilterI::Supported);
 }
@@ -319,28 +310,28 @@ TEST (RangeAwareTemporalFilter, R7WeakReturnBesideAFullStrengthReturnIsKept)
   // weak neighbour it is not. Beside a strong return it still needs R1's K: with K = 2 one
   // strong neighbour is not enough.
   FilterI f;
-  EXPECT_EQ (stepI (f, returnWithNeighbours (0.f, {0.2}, 20.f)), (pcl::Indices{0, 1}));
+  EXPECT_EQ (step (f, returnWithNeighbours (0.f, {0.2}, 20.f)), (pcl::Indices{0, 1}));
   EXPECT_EQ (f.getLastReasons ()[0], FilterI::Supported);
   FilterI g;
-  EXPECT_FALSE (has (stepI (g, returnWithNeighbours (0.f, {0.2}, 0.5f)), 0));
+  EXPECT_FALSE (has (step (g, returnWithNeighbours (0.f, {0.2}, 0.5f)), 0));
   FilterI h;
   h.setSupport (true, 3.0, 0.1, 2);
-  EXPECT_FALSE (has (stepI (h, returnWithNeighbours (0.f, {0.2}, 20.f)), 0));
-  EXPECT_TRUE (has (stepI (h, returnWithNeighbours (0.f, {-0.2, 0.2}, 20.f)), 0));
+  EXPECT_FALSE (has (step (h, returnWithNeighbours (0.f, {0.2}, 20.f)), 0));
+  EXPECT_TRUE (has (step (h, returnWithNeighbours (0.f, {-0.2, 0.2}, 20.f)), 0));
 }
 
 TEST (RangeAwareTemporalFilter, R7WeakReturnNeedsKwNeighbours)
 {
   // Two neighbours are not enough for a weak return, three are.
   FilterI f;
-  EXPECT_FALSE (has (stepI (f, returnWithNeighbours (0.f, {-0.2, 0.2})), 0));
+  EXPECT_FALSE (has (step (f, returnWithNeighbours (0.f, {-0.2, 0.2})), 0));
   FilterI g;
-  EXPECT_TRUE (has (stepI (g, returnWithNeighbours (0.f, {-0.2, 0.2, 0.4})), 0));
+  EXPECT_TRUE (has (step (g, returnWithNeighbours (0.f, {-0.2, 0.2, 0.4})), 0));
   EXPECT_EQ (g.getLastReasons ()[0], FilterI::Supported);
   // K_w is the least support: with K_w = 4 three neighbours do not suffice.
   FilterI h;
   h.setWeakReturns (true, 1.f, 4);
-  EXPECT_FALSE (has (stepI (h, returnWithNeighbours (0.f, {-0.2, 0.2, 0.4})), 0));
+  EXPECT_FALSE (has (step (h, returnWithNeighbours (0.f, {-0.2, 0.2, 0.4})), 0));
 }
 
 TEST (RangeAwareTemporalFilter, R7NearTheSensorAWeakReturnNeedsWhatAScanLineEndHas)
@@ -358,10 +349,10 @@ TEST (RangeAwareTemporalFilter, R7NearTheSensorAWeakReturnNeedsWhatAScanLineEndH
   for (int i = 1; i <= 4; ++i)
     c.push_back (polarI (5.0, 0.2 * i, 0.f));
   FilterI g;
-  EXPECT_FALSE (has (stepI (g, c), 0));
+  EXPECT_FALSE (has (step (g, c), 0));
   c.push_back (polarI (5.0, 1.0, 0.f));
   FilterI h;
-  EXPECT_TRUE (has (stepI (h, c), 0));
+  EXPECT_TRUE (has (step (h, c), 0));
 }
 
 TEST (RangeAwareTemporalFilter, R7OffOrNoIntensityKeepsTheWeakReturn)
@@ -370,12 +361,12 @@ TEST (RangeAwareTemporalFilter, R7OffOrNoIntensityKeepsTheWeakReturn)
   // The ablation switch.
   FilterI f;
   f.setWeakReturns (false);
-  EXPECT_EQ (stepI (f, weak), (pcl::Indices{0, 1}));
+  EXPECT_EQ (step (f, weak), (pcl::Indices{0, 1}));
   EXPECT_EQ (f.getLastReasons ()[0], FilterI::Supported);
   // An input whose intensity field is not a measurement (a file without one reads 0).
   FilterI g;
   g.setIntensityValid (false);
-  EXPECT_EQ (stepI (g, weak), (pcl::Indices{0, 1}));
+  EXPECT_EQ (step (g, weak), (pcl::Indices{0, 1}));
   // A point type without intensity: the same geometry, both kept by R1.
   Cloud c;
   for (const auto &p : weak)
@@ -393,18 +384,18 @@ TEST (RangeAwareTemporalFilter, R7BeyondReachAndConfirmedStructureStillKeepWeakR
   CloudI far;
   far.push_back (polarI (60.0, 0.0, 0.f));
   far.push_back (polarI (60.0, 0.2, 0.f));
-  EXPECT_EQ (stepI (f, far), (pcl::Indices{0, 1}));
+  EXPECT_EQ (step (f, far), (pcl::Indices{0, 1}));
   EXPECT_EQ (f.getLastReasons ()[0], FilterI::BeyondReach);
 
   FilterI g;
   const auto pair = returnWithNeighbours (0.f, {0.2});
-  EXPECT_TRUE (stepI (g, pair).empty ());  // scan 0: both weak returns removed
+  EXPECT_TRUE (step (g, pair).empty ());  // scan 0: both weak returns removed
   const CloudI empty_scan;
   for (int s = 1; s < 5; ++s)
-    stepI (g, empty_scan);
-  EXPECT_EQ (stepI (g, pair), (pcl::Indices{0, 1}));  // scan 5: confirmed
+    step (g, empty_scan);
+  EXPECT_EQ (step (g, pair), (pcl::Indices{0, 1}));  // scan 5: confirmed
   EXPECT_EQ (g.getLastReasons ()[0], FilterI::Confirmed);
-  EXPECT_EQ (stepI (g, pair), (pcl::Indices{0, 1}));  // scan 6: persistent
+  EXPECT_EQ (step (g, pair), (pcl::Indices{0, 1}));  // scan 6: persistent
   EXPECT_EQ (g.getLastReasons ()[0], FilterI::Persistent);
 }
 
@@ -418,9 +409,9 @@ TEST (RangeAwareTemporalFilter, R7RawIntensityThresholdFallsAsOneOverRangeSquare
   EXPECT_DOUBLE_EQ (f.weakThreshold (20.0), 2.0);
   // Intensity 3 at 10 m is weak (threshold 8), so one weak neighbour is not enough; at 20 m
   // (threshold 2) it is not weak.
-  EXPECT_FALSE (has (stepI (f, returnWithNeighbours (3.f, {0.2})), 0));
+  EXPECT_FALSE (has (step (f, returnWithNeighbours (3.f, {0.2})), 0));
   CloudI far;
   far.push_back (polarI (20.0, 0.0, 3.f));
   far.push_back (polarI (20.0, 0.2, 0.f));
-  EXPECT_TRUE (has (stepI (f, far), 0));
+  EXPECT_TRUE (has (step (f, far), 0));
 }
