@@ -44,7 +44,7 @@ main (int argc, char **argv)
   double scan_rate = 10.0;
   int threads = 1;
   bool quiet = false;
-  std::vector<std::string> ratf_without;
+  std::vector<std::string> ratf_without, ratf_with;
 
   CLI::App app{"Filter transient arc noise out of a LiDAR PCD sequence and build an OctoMap.\n"
                "Reads the scans in order, judges each point with the chosen filter, writes the kept\n"
@@ -58,8 +58,10 @@ main (int argc, char **argv)
   auto &f = cfg.filter;
   app.add_option ("--filter", f.type, "Filter: ratf (range-aware temporal, see range_aware_temporal_filter.h), tprf (the paper's), lior, ror, dror (Charron 2018), dsor (Kurup 2021), none")
     ->check (CLI::IsMember ({"ratf", "tprf", "lior", "ror", "dror", "dsor", "none"}))->capture_default_str ();
-  app.add_option ("--ratf-without", ratf_without, "ratf ablation: rules to switch off (support, persistence, confirmation, free-space, reach, map-support, weak)")
+  app.add_option ("--ratf-without", ratf_without, "ratf ablation: rules to switch off (support, persistence, confirmation, reach, map-support, weak)")
     ->check (CLI::IsMember ({"support", "persistence", "confirmation", "free-space", "reach", "map-support", "weak"}));
+  app.add_option ("--ratf-with", ratf_with, "ratf: opt-in rules to switch on (free-space: R4, the veto from past scans' rays; off by default, see docs/accuracy.md)")
+    ->check (CLI::IsMember ({"free-space"}));
   app.add_option ("--ratf-k", f.ratf_k, "ratf: other points of the same scan needed within R(rho)")->check (CLI::Range (1, 100))->capture_default_str ();
   app.add_option ("--ratf-weak-intensity", f.ratf_weak_intensity, "ratf R7: returns below this intensity are weak and need --ratf-weak-k neighbours (sensor units; a white diffuse surface reads 100)")
     ->check (CLI::NonNegativeNumber)->capture_default_str ();
@@ -119,6 +121,8 @@ main (int argc, char **argv)
     if (w == "map-support") f.ratf_map_support = false;
     if (w == "weak") f.ratf_weak = false;
   }
+  for (const auto &w : ratf_with)
+    if (w == "free-space") f.ratf_free_space = true;
 
   // PCL prints its own multi-line diagnostics; ours are one line each.
   pcl::console::setVerbosityLevel (pcl::console::L_ALWAYS);

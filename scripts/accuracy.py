@@ -142,11 +142,13 @@ FILTERS = {
     'ratf-R1': ['--filter', 'ratf', '--ratf-without', 'support'],
     'ratf-R2': ['--filter', 'ratf', '--ratf-without', 'persistence'],
     'ratf-R3': ['--filter', 'ratf', '--ratf-without', 'confirmation'],
-    'ratf-R4': ['--filter', 'ratf', '--ratf-without', 'free-space'],
+    'ratf+R4': ['--filter', 'ratf', '--ratf-with', 'free-space'],  # R4 is opt-in
     'ratf-R5': ['--filter', 'ratf', '--ratf-without', 'reach'],
     'ratf-R6': ['--filter', 'ratf', '--ratf-without', 'map-support'],
     'ratf-R7': ['--filter', 'ratf', '--ratf-without', 'weak'],
 }
+# One rule changed at a time: the default's rules switched off, the opt-in R4 switched on.
+ABLATIONS = ['ratf-R1', 'ratf-R2', 'ratf-R3', 'ratf+R4', 'ratf-R5', 'ratf-R6', 'ratf-R7']
 
 
 def filter_and_score(build, raw, work, name, extra=()):
@@ -189,7 +191,7 @@ def main():
     if a.report:
         print(report(res, a))
         return
-    abl = ['ratf-R1', 'ratf-R2', 'ratf-R3', 'ratf-R4', 'ratf-R5', 'ratf-R6', 'ratf-R7'] if a.ablations else []
+    abl = ABLATIONS if a.ablations else []
     if 'sim' in a.sets:
         for env in a.envs:
             for seed in a.seeds:
@@ -248,8 +250,7 @@ def main():
 def report(res, a):
     """Markdown tables from the results."""
     out = []
-    names = a.filters + [n for n in ('ratf-R1', 'ratf-R2', 'ratf-R3', 'ratf-R4', 'ratf-R5', 'ratf-R6', 'ratf-R7')
-                         if n not in a.filters]
+    names = a.filters + [n for n in ABLATIONS if n not in a.filters]
     for rng in ('50', 'full'):
         out.append('\n### Simulated flights, %s: voxel F1 %% (TP/FN/FP summed over seeds), ms per scan\n' %
                    ('returns within 50 m' if rng == '50' else 'full range (100 m)'))

@@ -13,7 +13,7 @@ rm -rf "$out"
 mkdir -p "$out"
 echo "== pcd_simulate: Env 1 flight, seed 1 (1,160 scans at 10 Hz)"
 "$build/apps/pcd_simulate" --env 1 --seed 1 --output-dir "$out/raw"
-echo "== pcd_filter: the temporal probabilistic radius filter (r 1.5 m, K 2, M 2)"
+echo "== pcd_filter: the default filter, ratf (range-aware temporal; --filter tprf for the paper's)"
 "$build/apps/pcd_filter" "$out/raw" --output-dir "$out/filtered" --map "$out/map.bt" \
   --metrics "$out/metrics.json" --snapshot "$out/before_after.png"
 echo "== pcd_evaluate: against the simulator's arc labels, voxels at 1 m"

@@ -117,8 +117,10 @@ TEST (PcdFilter, EndToEndKeepsStructureDropsArcs)
 {
   Fixture fx;
   const auto truth = writeSequence (fx.dir / "in", 8);
-  const auto r = fx.run ((fx.dir / "in").string () + " --output-dir " + (fx.dir / "out").string () + " --map " +
-                         (fx.dir / "map.bt").string () + " --metrics " + (fx.dir / "m.json").string ());
+  // The paper's filter: these synthetic planes are not sampled like a lidar's rings, which the
+  // default (ratf) needs for its range-aware support.
+  const auto r = fx.run ((fx.dir / "in").string () + " --filter tprf --output-dir " + (fx.dir / "out").string () +
+                         " --map " + (fx.dir / "map.bt").string () + " --metrics " + (fx.dir / "m.json").string ());
   ASSERT_EQ (r.rc, 0) << r.err;
   EXPECT_EQ (r.err, "");
   EXPECT_NE (r.out.find ("Radius Neighbor Search"), std::string::npos);
@@ -249,7 +251,7 @@ TEST (PcdFilter, BadInputsGiveOneClearLine)
     std::ofstream out (fx.dir / "in" / "scan2.pcd", std::ios::binary | std::ios::trunc);
     out << bytes.substr (0, bytes.size () / 2);
   }
-  r = fx.run ((fx.dir / "in").string () + " --map " + (fx.dir / "m.bt").string () + " --metrics " +
+  r = fx.run ((fx.dir / "in").string () + " --filter tprf --map " + (fx.dir / "m.bt").string () + " --metrics " +
               (fx.dir / "m.json").string () + " --output-dir " + (fx.dir / "out").string ());
   EXPECT_EQ (r.rc, 1);
   EXPECT_EQ (countLines (r.err), 1u) << r.err;
@@ -392,7 +394,7 @@ TEST (PcdFilter, SignalsFinishTheScanAndWriteValidOutputs)
     const auto map = fx.dir / ("map" + tag + ".bt");
     const auto metrics = fx.dir / ("m" + tag + ".json");
     // --raycast makes each scan slow enough to be caught mid-run.
-    const pid_t pid = spawnFilter ({(fx.dir / "in").string (), "--raycast", "--threads", threads, "--output-dir",
+    const pid_t pid = spawnFilter ({(fx.dir / "in").string (), "--filter", "tprf", "--raycast", "--threads", threads, "--output-dir",
                                     out.string (), "--map", map.string (), "--metrics", metrics.string ()});
     ASSERT_GT (pid, 0);
     // Wait until a few scans are done, then signal.

@@ -182,6 +182,8 @@ TEST (RangeAwareTemporalFilter, R4RaysThatPassedThroughVetoANewCluster)
   // at 15 m, azimuth 5 deg (in-scan support). Both earlier scans' 5 deg rays returned from 30 m:
   // they passed through the cluster's location, so the cluster is removed (2 passes, no hit).
   Filter f;
+  EXPECT_FALSE (f.getFreeSpace ());  // opt-in
+  f.setFreeSpace (true);
   Cloud w;
   wall (w, 30.0, 0.0, 10.0);
   step (f, w);

@@ -11,7 +11,7 @@ namespace arcfilter
   /** \brief Which filter and its parameters, as the command line names them. */
   struct FilterConfig
   {
-    std::string type = "tprf";          ///< see filterTypes()
+    std::string type = "ratf";          ///< see filterTypes()
     double radius = 1.5;                ///< r, m
     int k = 2;                          ///< K
     double beta = -1.0;                 ///< m; < 0: 0.15 r
@@ -36,7 +36,7 @@ namespace arcfilter
     bool ratf_support = true;              ///< R1 range-aware in-scan support
     bool ratf_persistence = true;          ///< R2 keep points in confirmed voxels
     bool ratf_confirmation = true;         ///< R3 confirm voxels seen >= tau_persist apart
-    bool ratf_free_space = true;           ///< R4 free-space veto from past range images
+    bool ratf_free_space = false;          ///< R4 free-space veto from past range images (opt-in)
     double ratf_tau_persist = 0.5;         ///< s, longer than the arc lifetime
     double ratf_support_kappa = 3.0;       ///< R(rho) = max(R_min, kappa rho dA)
     double ratf_voxel = 1.0;               ///< m, confirmation map voxel

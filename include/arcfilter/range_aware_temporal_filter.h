@@ -50,6 +50,11 @@ namespace arcfilter
     *     nearest pixel is a ring spacing away do not count (no footprint overlap). A supported
     *     point in an unconfirmed voxel is removed when passes >= 2 and passes > hits; a confirmed
     *     voxel whose point sees passes >= 3 and no hit is unconfirmed (and the point removed).
+    *     Off by default: measured on every data set here (3 environments x 3 seeds, KITTI with
+    *     particles, docs/accuracy.md) it removed real structure (moving objects, edges seen past)
+    *     and no arc that the other rules kept, at about 3x the cost of the rest of the filter.
+    *     It is the only rule against arc returns clustered tightly enough to support each other,
+    *     so it stays available (setFreeSpace, pcd_filter --ratf-with free-space).
     *
     *  R6 map support (setMapSupport). Real structure is continuous at the map's scale; an arc
     *     particle floats in free air (nearest neighbour 3.13 m in the paper). A return that has no
@@ -135,7 +140,7 @@ namespace arcfilter
       /** \brief R3 on/off, tau_persist and tau_forget in s (defaults on, 0.5, 5). */
       void setConfirmation (bool on, double tau_persist = 0.5, double tau_forget = 5.0)
       { confirmation_ = on; tau_persist_ = tau_persist; tau_forget_ = tau_forget; }
-      /** \brief R4 on/off and the number W of past scans kept as range images (defaults on, 10). */
+      /** \brief R4 on/off and the number W of past scans kept as range images (defaults off, 10). */
       void setFreeSpace (bool on, std::size_t window = 10) { free_space_ = on; window_ = window; }
       /** \brief R5 on/off and D_reach in m (defaults on, 40). */
       void setArcReach (bool on, double reach = 40.0) { reach_on_ = on; reach_ = reach; }
@@ -224,7 +229,7 @@ namespace arcfilter
       std::array<std::int64_t, 3> voxelOf (const Eigen::Vector3f &p) const;
 
       Sensor sensor_;
-      bool support_ = true, persistence_ = true, confirmation_ = true, free_space_ = true;
+      bool support_ = true, persistence_ = true, confirmation_ = true, free_space_ = false;
       double kappa_ = 3.0, r_min_ = 0.1;
       int k_ = 1;
       double tau_persist_ = 0.5, tau_forget_ = 5.0;
