@@ -360,8 +360,10 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       if (confirmation_ && known && it->second.seen && it->second.last + forget >= scan_ &&
           scan_ >= it->second.first + P)
         reason = Confirmed;
-      else if ((support = supportOf (index)) == 1 || (reach_on_ && (pw - origin).norm () > reach_))
+      else if ((reach_on_ && (pw - origin).norm () > reach_) || (support = supportOf (index)) == 1)
       {
+        // R5 first: beyond the reach the return is kept whatever its support, and far returns
+        // have the widest R(rho), the costliest search.
         reason = support == 1 ? Supported : BeyondReach;
         if (free_space_)
         {
