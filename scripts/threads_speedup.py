@@ -82,7 +82,7 @@ def main():
         "",
         f"Command: `python3 scripts/threads_speedup.py --build {a.build} --scans {a.scans} --reps {a.reps}` "
         f"(git {git_rev()}, {datetime.date.today().isoformat()}). Machine: {machine()}.",
-        f"Input: `pcd_simulate --env 1 --seed 3 --scans {a.scans}`; `pcd_filter` defaults (TPRF r 1.5 m, K 2, M 2, map at 1 m).",
+        f"Input: `pcd_simulate --env 1 --seed 3 --scans {a.scans}`; `pcd_filter` defaults (ratf, map at 1 m).",
         "",
         "With `--threads 2` one thread reads, parses and moves the next scan to the world frame, one",
         "filters, and the scan's effects (filtered file, map update, metrics, report) run in scan order",
