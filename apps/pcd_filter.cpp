@@ -3,6 +3,7 @@
 #include <arcfilter/pipeline.h>
 #include <arcfilter/version.h>
 
+#include <algorithm>
 #include <atomic>
 #include <unistd.h>
 #include <cerrno>
@@ -122,7 +123,11 @@ main (int argc, char **argv)
     if (w == "weak") f.ratf_weak = false;
   }
   for (const auto &w : ratf_with)
+  {
+    if (std::find (ratf_without.begin (), ratf_without.end (), w) != ratf_without.end ())
+      return app.exit (CLI::ValidationError ("--ratf-with", w + " is also in --ratf-without"));
     if (w == "free-space") f.ratf_free_space = true;
+  }
 
   // PCL prints its own multi-line diagnostics; ours are one line each.
   pcl::console::setVerbosityLevel (pcl::console::L_ALWAYS);

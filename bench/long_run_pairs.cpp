@@ -24,12 +24,21 @@
 
 namespace
 {
+  arcfilter::FilterConfig
+  tprfConfig ()
+  {
+    arcfilter::FilterConfig c;
+    c.type = "tprf";
+    return c;
+  }
+
   using Cloud = pcl::PointCloud<arcfilter::PointXYZIL>;
   using Clock = std::chrono::steady_clock;
 
   struct Pipeline
   {
-    pcl::FilterIndices<arcfilter::PointXYZIL>::Ptr filter = arcfilter::makeFilter (arcfilter::FilterConfig ());
+    // The paper's filter, as docs/long_run.md measured it (pcd_filter's default was tprf then).
+    pcl::FilterIndices<arcfilter::PointXYZIL>::Ptr filter = arcfilter::makeFilter (tprfConfig ());
     arcfilter::OctoMapBatchSink sink{1.0, 2};
     pcl::Indices kept;
     std::size_t done = 0;

@@ -284,7 +284,8 @@ TEST (ROR, OctantShortcutExactOnTriplesAndFarCoordinates)
 TEST (ROR, GridForEachNearMatchesBruteForce)
 {
   // The neighbour visitor of the grid, against all pairs: radii below, at and above the cell
-  // size (more layers), triples far out and where cell coordinates clamp, early stop.
+  // size (more layers), one wider than the grid (every cell's box tested), triples far out and
+  // where cell coordinates clamp, early stop.
   auto cloud = arcfilter_test::randomCloud<pcl::PointXYZ> (1500, 12.f, 31);
   *cloud += *arcfilter_test::tripleClusters<pcl::PointXYZ> (1.f, 3);
   std::vector<float> xyz;
@@ -293,7 +294,7 @@ TEST (ROR, GridForEachNearMatchesBruteForce)
   arcfilter::VoxelGridIndex grid;
   grid.build (xyz.data (), 3, cloud->size (), 1.0);
   std::size_t pairs = 0;
-  for (double r : {0.3, 1.0, 2.2})
+  for (double r : {0.3, 1.0, 2.2, 40.0})
   {
     const float r2 = static_cast<float> (r * r);
     for (std::uint32_t t = 0; t < grid.size (); t += 3)

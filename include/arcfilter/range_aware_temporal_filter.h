@@ -69,7 +69,9 @@ namespace arcfilter
     *     conductor the drone works on: the paper measured them up to 39.71 m from the contact
     *     point (Sec. III-B). An unsupported return farther than D_reach (default 40 m) from the
     *     sensor cannot be an arc particle and is kept (free-space evidence, R4, still removes
-    *     it); at long range, where real structure is sparsest, nothing real is removed.
+    *     it); at long range, where real structure is sparsest, nothing real is removed. R5 is
+    *     decided before R1's search, so such a return's reason is BeyondReach even when R1
+    *     would support it.
     *
     *  R7 weak returns (setWeakReturns). A small airborne particle (snowflake, droplet, dust, arc
     *     debris) fills only part of the beam footprint, so its return is weak compared with a

@@ -97,19 +97,63 @@ namespace arcfilter
       {
         const float q[3] = {x_[t], y_[t], z_[t]};
         const std::int32_t c[3] = {coord (q[0]), coord (q[1]), coord (q[2])};
-        const int layers = static_cast<int> (std::ceil (std::sqrt (r2) * (1.0 + 1e-5) / cell_ + 1e-9));
         double gap[3][2];  // lower bounds of the distance to the cell faces below / above q
         for (int a = 0; a < 3; ++a)
         {
           gap[a][0] = std::max (0.0, static_cast<double> (q[a]) - c[a] * cell_ - 1e-6);
           gap[a][1] = std::max (0.0, (c[a] + 1.0) * cell_ - static_cast<double> (q[a]) - 1e-6);
         }
-        auto axisGap = [&] (int a, int o) {
-          if (o == 0)
+        auto axisGap = [&] (int a, double o) {  // o: cell offset along axis a
+          if (o == 0.0)
             return 0.0;
-          const double g = o > 0 ? gap[a][1] + (o - 1) * cell_ : gap[a][0] + (-o - 1) * cell_;
+          const double g = o > 0.0 ? gap[a][1] + (o - 1.0) * cell_ : gap[a][0] + (-o - 1.0) * cell_;
           return g * g;
         };
+        auto visitCell = [&] (const Cell &cell) {
+          const float *x = x_.data ();
+          const std::uint32_t pos = static_cast<std::uint32_t> (std::lower_bound (x + cell.begin, x + cell.end, q[0]) - x);
+          auto near = [&] (std::uint32_t j) {
+            const float dx = q[0] - x[j], dy = q[1] - y_[j], dz = q[2] - z_[j];
+            float d = dx * dx;
+            d += dy * dy;
+            d += dz * dz;
+            return !(r2 < static_cast<double> (d));
+          };
+          for (std::uint32_t j = pos; j < cell.end; ++j)
+          {
+            const float dx = q[0] - x[j];
+            if (static_cast<double> (dx * dx) > r2)
+              break;
+            if (j != t && near (j) && visit (j))
+              return true;
+          }
+          for (std::uint32_t j = pos; j > cell.begin;)
+          {
+            --j;
+            const float dx = q[0] - x[j];
+            if (static_cast<double> (dx * dx) > r2)
+              break;
+            if (j != t && near (j) && visit (j))
+              return true;
+          }
+          return false;
+        };
+        const double span = std::ceil (std::sqrt (r2) * (1.0 + 1e-5) / cell_ + 1e-9);
+        if ((2.0 * span + 1.0) * (2.0 * span + 1.0) * (2.0 * span + 1.0) > static_cast<double> (cells_.size ()))
+        {
+          // A neighbourhood of more cells than the grid has (a radius far above the cell size):
+          // test every cell's box instead.
+          for (const Cell &cell : cells_)
+          {
+            const double g2 = axisGap (0, static_cast<double> (cell.cx) - c[0]) +
+                              axisGap (1, static_cast<double> (cell.cy) - c[1]) +
+                              axisGap (2, static_cast<double> (cell.cz) - c[2]);
+            if (g2 * (1.0 - 1e-5) <= r2 && visitCell (cell))
+              return true;
+          }
+          return false;
+        }
+        const int layers = static_cast<int> (span);
         for (int ox = -layers; ox <= layers; ++ox)
         {
           const double gx = axisGap (0, ox);
@@ -125,35 +169,8 @@ namespace arcfilter
               if ((gy + axisGap (2, oz)) * (1.0 - 1e-5) > r2)
                 continue;
               const Cell *cell = find (c[0] + ox, c[1] + oy, c[2] + oz);
-              if (!cell)
-                continue;
-              const float *x = x_.data ();
-              const std::uint32_t pos = static_cast<std::uint32_t> (
-                std::lower_bound (x + cell->begin, x + cell->end, q[0]) - x);
-              auto near = [&] (std::uint32_t j) {
-                const float dx = q[0] - x[j], dy = q[1] - y_[j], dz = q[2] - z_[j];
-                float d = dx * dx;
-                d += dy * dy;
-                d += dz * dz;
-                return !(r2 < static_cast<double> (d));
-              };
-              for (std::uint32_t j = pos; j < cell->end; ++j)
-              {
-                const float dx = q[0] - x[j];
-                if (static_cast<double> (dx * dx) > r2)
-                  break;
-                if (j != t && near (j) && visit (j))
-                  return true;
-              }
-              for (std::uint32_t j = pos; j > cell->begin;)
-              {
-                --j;
-                const float dx = q[0] - x[j];
-                if (static_cast<double> (dx * dx) > r2)
-                  break;
-                if (j != t && near (j) && visit (j))
-                  return true;
-              }
+              if (cell && visitCell (*cell))
+                return true;
             }
           }
         }

@@ -273,6 +273,11 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
 {
   indices.clear ();
   removed_indices_->clear ();
+  // Only the last W scans vote (W may have changed), and none from before R4 was switched on.
+  if (!free_space_)
+    images_.clear ();
+  while (images_.size () > window_)
+    images_.pop_front ();
   const std::size_t n = input_->size ();
   reasons_.assign (n, NonFinite);
   const Eigen::Vector3f origin = input_->sensor_origin_.template head<3> ();
@@ -295,8 +300,9 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   const bool weak = weak_on_ && intensity_valid_ && pcl::traits::has_intensity_v<PointT>;
   if (support_ && !ids.empty ())
   {
+    static_assert (sizeof (PointT) % sizeof (float) == 0, "the grid reads x, y, z at a float stride");
     support_grid_.build (reinterpret_cast<const float *> (&(*input_)[0]), sizeof (PointT) / sizeof (float),
-                         ids.data (), ids.size (), std::max (r_min_, supportRadius (reach_)));
+                         ids.data (), ids.size (), std::max ({r_min_, supportRadius (reach_), 1e-3}));
     support_pos_.resize (n);
     for (std::uint32_t t = 0; t < support_grid_.size (); ++t)
       support_pos_[support_grid_.ids ()[t]] = t;
