@@ -92,7 +92,9 @@ namespace
       v.push_back ({id, [=] (const Fixture &fx) {
                       goodScan (fx);
                       writeAll (fx.dir / "in" / "1.pcd", bytes ());
-                      return in (fx) + outputs (fx);
+                      // tprf keeps the grid scan's points (ratf, the default, needs lidar-like
+                      // sampling), and PCL's loader, used below, misbehaves on an empty cloud.
+                      return in (fx) + outputs (fx) + " --filter tprf";
                     }, 1, "1.pcd: " + msg, stopped_after_one});
     };
     const std::string good = [] {
