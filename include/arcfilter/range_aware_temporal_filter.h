@@ -3,7 +3,6 @@
 #include <array>
 #include <cstdint>
 #include <deque>
-#include <unordered_map>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -246,11 +245,25 @@ namespace arcfilter
       double weak_reference_range_ = 0.0;
 
       std::uint32_t scan_ = 0;
-      std::unordered_map<std::uint64_t, Voxel> voxels_;
+      // The confirmation map: open addressing, linear probing. std::unordered_map's node per
+      // voxel and prime modulo per lookup were a fifth of the filter's time.
+      struct VoxelSlot
+      {
+        std::uint64_t key;
+        Voxel v;
+      };
+      static constexpr std::uint64_t kNoVoxel = ~std::uint64_t (0);  // ratfPack uses 63 bits
+      Voxel *findVoxel (std::uint64_t key);
+      Voxel &voxelAt (std::uint64_t key);  // inserts a fresh voxel if absent
+      /** Fetch the slot of the point a few places after todo[j] into the cache. */
+      void prefetchVoxelAhead (const pcl::Indices &todo, std::size_t j, std::size_t n) const;
+      std::vector<VoxelSlot> voxel_slots_;
+      std::size_t voxel_count_ = 0;
       std::deque<RangeImage> images_;
       std::vector<std::uint8_t> reasons_;
       VoxelGridIndex support_grid_;  // R1's, rebuilt per scan (keeps its allocations)
       std::vector<std::uint32_t> support_pos_;
+      std::vector<std::uint64_t> keys_;  // per input point: its voxel's key
       std::vector<Eigen::Vector3f> local_;  // the scan in its sensor frame, for its range image
       std::vector<int> ring_scratch_;
   };

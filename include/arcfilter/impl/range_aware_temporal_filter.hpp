@@ -22,6 +22,19 @@ namespace arcfilter
              std::uint64_t ((z + o) & 0x1FFFFF);
     }
 
+    // murmur3's 64-bit finaliser: ratfPack puts z in the low bits, and a table indexed by low
+    // bits needs x and y mixed into them.
+    inline std::size_t
+    ratfHash (std::uint64_t k)
+    {
+      k ^= k >> 33;
+      k *= 0xff51afd7ed558ccdull;
+      k ^= k >> 33;
+      k *= 0xc4ceb9fe1a85ec53ull;
+      k ^= k >> 33;
+      return static_cast<std::size_t> (k);
+    }
+
     // R7 reads the intensity only of point types that have one.
     template <typename PointT> inline float
     ratfIntensity (const PointT &p)
@@ -62,7 +75,8 @@ template <typename PointT> void
 arcfilter::RangeAwareTemporalFilter<PointT>::reset ()
 {
   scan_ = 0;
-  voxels_.clear ();
+  voxel_slots_.clear ();
+  voxel_count_ = 0;
   images_.clear ();
 }
 
@@ -70,9 +84,71 @@ template <typename PointT> std::size_t
 arcfilter::RangeAwareTemporalFilter<PointT>::confirmedVoxels () const
 {
   std::size_t n = 0;
-  for (const auto &v : voxels_)
-    n += v.second.confirmed;
+  for (const auto &s : voxel_slots_)
+    n += s.key != kNoVoxel && s.v.confirmed;
   return n;
+}
+
+template <typename PointT> typename arcfilter::RangeAwareTemporalFilter<PointT>::Voxel *
+arcfilter::RangeAwareTemporalFilter<PointT>::findVoxel (std::uint64_t key)
+{
+  if (voxel_slots_.empty ())
+    return nullptr;
+  const std::size_t mask = voxel_slots_.size () - 1;
+  for (std::size_t i = detail::ratfHash (key) & mask;; i = (i + 1) & mask)
+  {
+    VoxelSlot &s = voxel_slots_[i];
+    if (s.key == key)
+      return &s.v;
+    if (s.key == kNoVoxel)
+      return nullptr;
+  }
+}
+
+template <typename PointT> void
+arcfilter::RangeAwareTemporalFilter<PointT>::prefetchVoxelAhead (const pcl::Indices &todo, std::size_t j,
+                                                                 std::size_t n) const
+{
+  constexpr std::size_t kAhead = 8;
+  if (j + kAhead >= todo.size () || voxel_slots_.empty ())
+    return;
+  const auto index = todo[j + kAhead];
+  if (index >= 0 && static_cast<std::size_t> (index) < n)
+    __builtin_prefetch (&voxel_slots_[detail::ratfHash (keys_[index]) & (voxel_slots_.size () - 1)]);
+}
+
+template <typename PointT> typename arcfilter::RangeAwareTemporalFilter<PointT>::Voxel &
+arcfilter::RangeAwareTemporalFilter<PointT>::voxelAt (std::uint64_t key)
+{
+  if (2 * (voxel_count_ + 1) > voxel_slots_.size ())
+  {
+    // Grow and rehash, load factor <= 1/2: linear probing stays short.
+    std::vector<VoxelSlot> old (std::max<std::size_t> (1024, 2 * voxel_slots_.size ()), VoxelSlot{kNoVoxel, Voxel ()});
+    old.swap (voxel_slots_);
+    const std::size_t mask = voxel_slots_.size () - 1;
+    for (const auto &s : old)
+    {
+      if (s.key == kNoVoxel)
+        continue;
+      std::size_t i = detail::ratfHash (s.key) & mask;
+      while (voxel_slots_[i].key != kNoVoxel)
+        i = (i + 1) & mask;
+      voxel_slots_[i] = s;
+    }
+  }
+  const std::size_t mask = voxel_slots_.size () - 1;
+  for (std::size_t i = detail::ratfHash (key) & mask;; i = (i + 1) & mask)
+  {
+    VoxelSlot &s = voxel_slots_[i];
+    if (s.key == key)
+      return s.v;
+    if (s.key == kNoVoxel)
+    {
+      s.key = key;
+      ++voxel_count_;
+      return s.v;
+    }
+  }
 }
 
 template <typename PointT> std::array<std::int64_t, 3>
@@ -333,21 +409,29 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   // Decisions.
   const std::uint32_t P = persistenceScans ();
   const std::uint32_t forget = static_cast<std::uint32_t> (std::ceil (tau_forget_ * sensor_.scan_rate));
-  std::vector<std::uint64_t> keys (n, 0);
-  for (const auto index : *indices_)
+  // The keys first, so that each lookup's slot is fetched a few points ahead: the probe's cache
+  // miss was a quarter of the decisions' time.
+  keys_.assign (n, 0);
+  for (const auto i : ids)
   {
+    const auto vi = voxelOf ((*input_)[i].getVector3fMap ());
+    keys_[i] = detail::ratfPack (vi[0], vi[1], vi[2]);
+  }
+  const pcl::Indices &todo = *indices_;
+  for (std::size_t j = 0; j < todo.size (); ++j)
+  {
+    prefetchVoxelAhead (todo, j, n);
+    const auto index = todo[j];
     if (index < 0 || static_cast<std::size_t> (index) >= n)
       continue;
     const PointT &p = (*input_)[index];
     if (!(std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z)))
       continue;
     const Eigen::Vector3f pw = p.getVector3fMap ();
-    const auto vi = voxelOf (pw);
-    const std::uint64_t k = detail::ratfPack (vi[0], vi[1], vi[2]);
-    keys[index] = k;
-    auto it = voxels_.find (k);
-    const bool known = it != voxels_.end ();
-    bool confirmed = known && it->second.confirmed && persistence_;
+    const std::uint64_t k = keys_[index];
+    Voxel *const voxel = findVoxel (k);  // no insertion before the map update: stays valid
+    const bool known = voxel != nullptr;
+    bool confirmed = known && voxel->confirmed && persistence_;
     std::uint8_t reason = Unsupported, support = 0;
     if (confirmed)
     {
@@ -356,15 +440,14 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       {
         if (freeSpaceSays (pw, 3, true))  // passes >= 3 and no hit
         {
-          it->second.confirmed = false;
+          voxel->confirmed = false;
           reason = Revoked;
         }
       }
     }
     else
     {
-      if (confirmation_ && known && it->second.seen && it->second.last + forget >= scan_ &&
-          scan_ >= it->second.first + P)
+      if (confirmation_ && known && voxel->seen && voxel->last + forget >= scan_ && scan_ >= voxel->first + P)
         reason = Confirmed;
       else if ((reach_on_ && (pw - origin).norm () > reach_) || (support = supportOf (index)) == 1)
       {
@@ -381,6 +464,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       {
         // R6: a confirmed voxel within r_v of the point (box distance; the 27 voxels around it).
         const double D2 = voxel_ * voxel_;
+        const auto vi = voxelOf (pw);
         const std::int64_t ix = vi[0], iy = vi[1], iz = vi[2];
         auto gap = [&] (float v, std::int64_t i) {
           const double lo = static_cast<double> (i) * voxel_, hi = lo + voxel_;
@@ -394,8 +478,8 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
               const double gx = gap (pw.x (), ix + dx), gy = gap (pw.y (), iy + dy), gz = gap (pw.z (), iz + dz);
               if (gx * gx + gy * gy + gz * gz > D2)
                 continue;
-              const auto v = voxels_.find (detail::ratfPack (ix + dx, iy + dy, iz + dz));
-              near = v != voxels_.end () && v->second.confirmed;
+              const Voxel *v = findVoxel (detail::ratfPack (ix + dx, iy + dy, iz + dz));
+              near = v && v->confirmed;
             }
         if (near)
           reason = Adjacent;
@@ -407,14 +491,16 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   }
 
   // Map update after all decisions of the scan (a scan never confirms its own voxels).
-  for (const auto index : *indices_)
+  for (std::size_t j = 0; j < todo.size (); ++j)
   {
+    prefetchVoxelAhead (todo, j, n);
+    const auto index = todo[j];
     if (index < 0 || static_cast<std::size_t> (index) >= n || reasons_[index] == NonFinite)
       continue;
     const auto r = reasons_[index];
     if (r == Vetoed || r == Revoked)
       continue;  // free-space evidence: this observation neither starts nor extends persistence
-    Voxel &v = voxels_[keys[index]];
+    Voxel &v = voxelAt (keys_[index]);
     if (!v.seen || (!v.confirmed && v.last + forget < scan_))
       v.first = scan_;
     v.seen = true;
