@@ -34,8 +34,12 @@ namespace arcfilter
       if (reader_.next (item.scan))
       {
         item.kind = Item::Kind::Scan;
-        item.world = std::make_shared<pcl::PointCloud<PointXYZIL> > ();
+        // The pipeline needs the points only in the world frame: transformed in place, they
+        // cost no second cloud per scan.
+        item.world = std::move (item.scan.points);
+        item.scan.points = item.world;
         toWorldFrame (item.scan, points_in_world_, *item.world);
+        item.scan.points.reset ();
       }
       else
         last = true;

@@ -313,7 +313,7 @@ namespace arcfilter
   {
     if (next_ >= files_.size ())
       return false;
-    readFile (files_[next_], scan);
+    readFile (files_[next_], scan, bytes_);
     scan.index = next_;
     scan.stamp = static_cast<double> (next_) / scan_rate_hz_;
     if (!poses_.empty ())
@@ -362,6 +362,13 @@ namespace arcfilter
   void
   SequenceReader::readFile (const fs::path &file, Scan &scan)
   {
+    std::string bytes;
+    readFile (file, scan, bytes);
+  }
+
+  void
+  SequenceReader::readFile (const fs::path &file, Scan &scan, std::string &bytes)
+  {
     requireReadable (file);
     std::error_code ec;
     if (!fs::is_regular_file (file, ec))
@@ -371,7 +378,6 @@ namespace arcfilter
       throw InputError (file, std::string ("cannot open: ") + std::strerror (errno));
     // Bulk reads into a buffer of the file's size: an istreambuf_iterator copies a byte at a
     // time, which cost more than parsing the scan. The loop still takes a file that grew.
-    std::string bytes;
     std::error_code size_ec;
     const auto size = fs::file_size (file, size_ec);
     bytes.resize (std::max<std::size_t> (size_ec ? 0 : static_cast<std::size_t> (size) + 1, 1 << 16));
@@ -475,12 +481,15 @@ namespace arcfilter
     pts.is_dense = scan.non_finite == 0;
     pts.sensor_origin_ = origin;
     pts.sensor_orientation_ = orientation;
+    scan.viewpoint_origin = origin;
+    scan.viewpoint_orientation = orientation;
   }
 
   void
   toWorldFrame (const Scan &scan, bool points_in_world, pcl::PointCloud<PointXYZIL> &world)
   {
-    world = *scan.points;
+    if (&world != scan.points.get ())
+      world = *scan.points;
     const Eigen::Isometry3f T = scan.pose.transform ().cast<float> ();
     if (!points_in_world)
       for (auto &p : world)
@@ -621,7 +630,7 @@ namespace arcfilter
     std::error_code ec;
     try
     {
-      writePcdBinary (tmp.string (), out, scan.points->sensor_origin_, scan.points->sensor_orientation_);
+      writePcdBinary (tmp.string (), out, scan.viewpoint_origin, scan.viewpoint_orientation);
     }
     catch (const std::runtime_error &)
     {

@@ -237,12 +237,13 @@ TEST (PcdSequenceWriter, KeepsEveryFieldAndTheViewpoint)
   Scan far;
   SequenceReader::readFile (d.path / "far.pcd", far);
   EXPECT_NE ((*far.points).sensor_origin_.x (), c.sensor_origin_.x ());  // rounded by PCL: 4538.13
-  far.points->sensor_origin_ = c.sensor_origin_;
+  EXPECT_EQ (far.viewpoint_origin, far.points->sensor_origin_);
+  far.viewpoint_origin = c.sensor_origin_;  // the writer writes the scan's VIEWPOINT, not its points' origin
   w.write (far, {0});
   Scan again;
   SequenceReader::readFile (d.path / "out" / "far.pcd", again);
   EXPECT_EQ (again.points->sensor_origin_, c.sensor_origin_);
-  EXPECT_EQ (again.points->sensor_orientation_.coeffs (), far.points->sensor_orientation_.coeffs ());
+  EXPECT_EQ (again.points->sensor_orientation_.coeffs (), far.viewpoint_orientation.coeffs ());
   // No temporary left behind.
   std::size_t n = 0;
   for (const auto &e : fs::directory_iterator (d.path / "out"))

@@ -31,7 +31,7 @@ namespace arcfilter
       {
         enum class Kind { Scan, Bad, End };
         Kind kind = Kind::End;
-        Scan scan;
+        Scan scan;                               ///< its points moved to \a world (scan.points is null)
         pcl::PointCloud<PointXYZIL>::Ptr world;  ///< the scan in the world frame
         std::exception_ptr error;                ///< Bad: what the reader threw
         std::size_t position = 0;                ///< reader position after this item

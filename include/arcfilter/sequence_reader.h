@@ -35,6 +35,8 @@ namespace arcfilter
     Pose pose;                             ///< sensor pose in the world frame
     pcl::PCLPointCloud2::Ptr blob;         ///< the file's points, every field, as stored
     pcl::PointCloud<PointXYZIL>::Ptr points; ///< one entry per blob point, in the file's frame
+    Eigen::Vector4f viewpoint_origin = Eigen::Vector4f::Zero ();  ///< the file's VIEWPOINT, as stored
+    Eigen::Quaternionf viewpoint_orientation = Eigen::Quaternionf::Identity ();
     bool has_intensity = false;            ///< the file has an 'intensity' field
     bool has_label = false;                ///< the file has a 'label' field
     std::size_t non_finite = 0;            ///< points with a NaN/Inf coordinate (never kept)
@@ -42,6 +44,7 @@ namespace arcfilter
 
   /** \brief The scan's points in the world frame through its pose (unchanged when
     * \a points_in_world), with sensor_origin_ / sensor_orientation_ set to the pose. NaN stays NaN.
+    * \a world may be *scan.points itself, which is then transformed in place.
     */
   void toWorldFrame (const Scan &scan, bool points_in_world, pcl::PointCloud<PointXYZIL> &world);
 
@@ -94,6 +97,8 @@ namespace arcfilter
 
       /** \brief Read one PCD file into \a scan (pose from its VIEWPOINT). \throws InputError. */
       static void readFile (const std::filesystem::path &file, Scan &scan);
+      /** \brief readFile() reading through \a buffer, whose memory is kept for the next file. */
+      static void readFile (const std::filesystem::path &file, Scan &scan, std::string &buffer);
 
       /** \brief Parse the bytes of a PCD file as readFile() does; \a file names it in errors. */
       static void parseScan (const std::string &bytes, const std::filesystem::path &file, Scan &scan);
@@ -103,5 +108,6 @@ namespace arcfilter
       std::vector<Pose> poses_;
       double scan_rate_hz_;
       std::size_t next_ = 0;
+      std::string bytes_;  // a scan file's bytes: one buffer for the sequence, not a fresh one per scan
   };
 }
