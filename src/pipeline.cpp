@@ -23,6 +23,8 @@
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <memory>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
 #include <sys/resource.h>
@@ -32,6 +34,44 @@
 
 namespace arcfilter
 {
+  namespace
+  {
+    // Scans in flight with threads: read ahead of the filter, and filtered ahead of their effects.
+    constexpr std::size_t kReadAhead = 4, kEffectsAhead = 8;
+
+    /** ratf's per-scan structures, made on the reading thread and recycled once the filter is
+      * done with them: a fresh set per scan went to page faults. */
+    class PreparedPool : public std::enable_shared_from_this<PreparedPool>
+    {
+      public:
+        using Prepared = RangeAwareTemporalFilter<PointXYZIL>::Prepared;
+        std::shared_ptr<Prepared>
+        take ()
+        {
+          std::unique_ptr<Prepared> p;
+          {
+            std::lock_guard<std::mutex> lock (m_);
+            if (!free_.empty ())
+            {
+              p = std::move (free_.back ());
+              free_.pop_back ();
+            }
+          }
+          if (!p)
+            p.reset (new Prepared);
+          auto self = shared_from_this ();
+          return std::shared_ptr<Prepared> (p.release (), [self] (Prepared *q) {
+            std::lock_guard<std::mutex> lock (self->m_);
+            self->free_.emplace_back (q);
+          });
+        }
+
+      private:
+        std::mutex m_;
+        std::vector<std::unique_ptr<Prepared> > free_;
+    };
+  }
+
   // ---------------------------------------------------------------- StageTimer
 
   void StageTimer::add (Stage stage, double ms) { current_[idx (stage)] += ms; }
@@ -367,10 +407,21 @@ namespace arcfilter
     pcl::Indices kept;
     std::string last_fields;
     const std::size_t total = reader.size ();
-    ScanPrefetcher source (reader, cfg.world_frame, cfg.skip_bad_files, prefetch);
+    // With threads, what ratf derives from a scan alone (half its time) is made on the reading
+    // side too, so that the filtering thread, the pipeline's serial path, does only the rest.
+    ScanPrefetcher::Prepare prepare;
+    if (prefetch && ratf)
+      prepare = [ratf, pool = std::make_shared<PreparedPool> ()] (const pcl::PointCloud<PointXYZIL> &world) {
+        auto p = pool->take ();
+        ratf->prepare (world, *p);
+        return std::shared_ptr<const void> (std::move (p));
+      };
+    // Queues deep enough that the filtering thread seldom waits on either side (measured: 2 and 4
+    // left it waiting a fifth of its time).
+    ScanPrefetcher source (reader, cfg.world_frame, cfg.skip_bad_files, prefetch, kReadAhead, std::move (prepare));
     // Everything a filtered scan changes (files, map, metrics, reports) is posted in scan order;
     // with threads it happens while the next scan is filtered, exactly as it would inline.
-    detail::OrderedExecutor effects (prefetch);
+    detail::OrderedExecutor effects (prefetch, kEffectsAhead);
     try
     {
       while (true)
@@ -423,7 +474,10 @@ namespace arcfilter
         if (filter)
         {
           if (ratf)
+          {
             ratf->setIntensityValid (scan->has_intensity);  // else every intensity reads 0
+            ratf->setPrepared (std::static_pointer_cast<const RangeAwareTemporalFilter<PointXYZIL>::Prepared> (item.prepared));
+          }
           filter->setInputCloud (world);
           filter->filter (kept);
         }

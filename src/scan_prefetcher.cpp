@@ -5,8 +5,9 @@
 namespace arcfilter
 {
   ScanPrefetcher::ScanPrefetcher (SequenceReader &reader, bool points_in_world, bool skip_bad, bool background,
-                                  std::size_t depth)
-    : reader_ (reader), points_in_world_ (points_in_world), skip_bad_ (skip_bad), depth_ (std::max<std::size_t> (depth, 1))
+                                  std::size_t depth, Prepare prepare)
+    : reader_ (reader), points_in_world_ (points_in_world), skip_bad_ (skip_bad), depth_ (std::max<std::size_t> (depth, 1)),
+      prepare_ (std::move (prepare))
   {
     if (background)
       thread_ = std::thread ([this] { run (); });
@@ -40,6 +41,8 @@ namespace arcfilter
         item.scan.points = item.world;
         toWorldFrame (item.scan, points_in_world_, *item.world);
         item.scan.points.reset ();
+        if (prepare_)
+          item.prepared = prepare_ (*item.world);
       }
       else
         last = true;

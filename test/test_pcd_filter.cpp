@@ -442,7 +442,7 @@ TEST (PcdFilter, ThreadsGiveIdenticalOutputs)
     return std::string ((std::istreambuf_iterator<char> (f)), std::istreambuf_iterator<char> ());
   };
   int variant = 0;
-  for (const char *filter : {"tprf", "ror", "tprf --batch"})
+  for (const char *filter : {"tprf", "ror", "tprf --batch", "ratf", "ratf --ratf-with free-space"})
   {
     const std::string v = std::to_string (variant++);
     for (const char *t : {"1", "2"})
@@ -477,6 +477,18 @@ TEST (PcdFilter, ThreadsGiveIdenticalOutputs)
     const std::string report = columns (fx.dir / (v + "_1") / "t.csv");
     EXPECT_EQ (std::count (report.begin (), report.end (), '\n'), 7) << report;
     EXPECT_EQ (report, columns (fx.dir / (v + "_2") / "t.csv")) << filter;
+    // Not vacuous: the filter kept points (scan,file,points,kept; batch mode reports -1, as it
+    // releases scans later).
+    if (std::string (filter).find ("--batch") == std::string::npos)
+    {
+      long long kept_total = 0;
+      std::istringstream rows (report);
+      std::string row;
+      std::getline (rows, row);  // header
+      while (std::getline (rows, row))
+        kept_total += std::stoll (row.substr (row.rfind (',') + 1));
+      EXPECT_GT (kept_total, 0) << filter;
+    }
   }
 }
 

@@ -4,6 +4,9 @@
 
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <thread>
+#include <vector>
 
 #include <pcl/point_types.h>
 
@@ -416,4 +419,52 @@ TEST (RangeAwareTemporalFilter, R7RawIntensityThresholdFallsAsOneOverRangeSquare
   far.push_back (polarI (20.0, 0.0, 3.f));
   far.push_back (polarI (20.0, 0.2, 0.f));
   EXPECT_TRUE (has (step (f, far), 0));
+}
+
+TEST (RangeAwareTemporalFilter, PreparedAheadOnAnotherThreadGivesTheSameDecisions)
+{
+  // A wall that drifts, lone returns (arcs) that move, a NaN and a far return, over 8 scans.
+  std::vector<Cloud::Ptr> scans;
+  for (int s = 0; s < 8; ++s)
+  {
+    Cloud::Ptr c (new Cloud);
+    wall (*c, 15.0 + 0.05 * s, 0.0, 20.0);
+    for (int k = 0; k < 6; ++k)
+      c->push_back (polar (6.0 + 3.0 * k + 0.3 * s, 40.0 + 25.0 * k + 7.0 * s, 1.0 + 0.2 * k));
+    c->push_back (pcl::PointXYZ (std::numeric_limits<float>::quiet_NaN (), 0.f, 0.f));
+    c->push_back (polar (55.0, 200.0));
+    scans.push_back (c);
+  }
+  auto run = [&] (Filter &f, int mode) {
+    // mode 0: plain; 1: prepared on another thread; 2: prepared for the previous cloud (ignored);
+    // 3: prepared, then every voxel key made one (the prepared data must be what decides).
+    std::vector<pcl::Indices> out;
+    for (std::size_t s = 0; s < scans.size (); ++s)
+    {
+      if (mode > 0)
+      {
+        auto p = std::make_shared<Filter::Prepared> ();
+        const Cloud &target = (mode == 2 && s > 0) ? *scans[s - 1] : *scans[s];
+        std::thread t ([&] { f.prepare (target, *p); });
+        t.join ();
+        if (mode == 3)
+          std::fill (p->keys.begin (), p->keys.end (), p->keys.front ());
+        f.setPrepared (p);
+      }
+      f.setInputCloud (scans[s]);
+      pcl::Indices kept;
+      f.filter (kept);
+      out.push_back (kept);
+    }
+    return out;
+  };
+  Filter plain, ahead, stale, tampered;
+  const auto want = run (plain, 0);
+  EXPECT_EQ (run (ahead, 1), want);
+  EXPECT_EQ (run (stale, 2), want);
+  EXPECT_NE (run (tampered, 3), want);
+  EXPECT_EQ (ahead.getLastReasons (), plain.getLastReasons ());
+  // The arcs are removed and the wall kept in the last scan, so the comparison is not vacuous.
+  EXPECT_TRUE (has (want.back (), 0));
+  EXPECT_FALSE (has (want.back (), int (scans.back ()->size ()) - 4));
 }

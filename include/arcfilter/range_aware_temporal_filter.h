@@ -1,8 +1,10 @@
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -187,6 +189,32 @@ namespace arcfilter
       /** \brief R4 counts for world point \a p against the stored past scans. */
       void freeSpaceVotes (const Eigen::Vector3f &p, int &passes, int &hits) const;
 
+      /** \brief What filter() derives from a scan alone, before it looks at any earlier scan: the
+        * finite points, R1's neighbour grid over them and each point's voxel (half the filter's
+        * time on a VLP-16 scan). prepare() makes it, on any thread, so that a pipeline can build
+        * it for the next scan while filter() judges this one.
+        */
+      struct Prepared
+      {
+        const PointCloud *cloud = nullptr;  ///< the cloud it was made for
+        std::size_t size = 0;               ///< that cloud's size then
+        double cell = 0.0, voxel = 0.0;     ///< the grid cell and voxel size it was made with
+        bool support = false;               ///< whether it holds R1's grid
+        std::vector<std::uint32_t> ids;     ///< the finite points
+        VoxelGridIndex grid;                ///< R1's grid over them
+        std::vector<std::uint32_t> pos;     ///< per point: its place in grid
+        std::vector<std::uint64_t> keys;    ///< per finite point: its voxel's key
+      };
+      /** \brief Fill \a out for \a cloud. It reads only the filter's settings, so it may run on
+        * another thread while filter() runs, as long as no setter is called meanwhile. \a out
+        * keeps its memory from one scan to the next.
+        */
+      void prepare (const PointCloud &cloud, Prepared &out) const;
+      /** \brief The next filter() uses \a p if it was prepared for that call's input with the
+        * current settings, and prepares its own otherwise. It lets go of \a p when it returns.
+        */
+      void setPrepared (std::shared_ptr<const Prepared> p) { prepared_ = std::move (p); }
+
     protected:
       using pcl::PCLBase<PointT>::input_;
       using pcl::PCLBase<PointT>::indices_;
@@ -256,14 +284,14 @@ namespace arcfilter
       Voxel *findVoxel (std::uint64_t key);
       Voxel &voxelAt (std::uint64_t key);  // inserts a fresh voxel if absent
       /** Fetch the slot of the point a few places after todo[j] into the cache. */
-      void prefetchVoxelAhead (const pcl::Indices &todo, std::size_t j, std::size_t n) const;
+      void prefetchVoxelAhead (const pcl::Indices &todo, const std::vector<std::uint64_t> &keys, std::size_t j) const;
       std::vector<VoxelSlot> voxel_slots_;
       std::size_t voxel_count_ = 0;
       std::deque<RangeImage> images_;
       std::vector<std::uint8_t> reasons_;
-      VoxelGridIndex support_grid_;  // R1's, rebuilt per scan (keeps its allocations)
-      std::vector<std::uint32_t> support_pos_;
-      std::vector<std::uint64_t> keys_;  // per input point: its voxel's key
+      double supportCell () const { return std::max ({r_min_, supportRadius (reach_), 1e-3}); }
+      Prepared own_;  // when no prepared scan was given (keeps its allocations)
+      std::shared_ptr<const Prepared> prepared_;
       std::vector<Eigen::Vector3f> local_;  // the scan in its sensor frame, for its range image
       std::vector<int> ring_scratch_;
   };

@@ -4,6 +4,8 @@
 #include <cstddef>
 #include <deque>
 #include <exception>
+#include <functional>
+#include <memory>
 #include <mutex>
 #include <thread>
 #include <utility>
@@ -35,11 +37,17 @@ namespace arcfilter
         pcl::PointCloud<PointXYZIL>::Ptr world;  ///< the scan in the world frame
         std::exception_ptr error;                ///< Bad: what the reader threw
         std::size_t position = 0;                ///< reader position after this item
+        std::shared_ptr<const void> prepared;    ///< what \a prepare made of \a world, if set
       };
+      /** Work on a scan's world cloud that needs no other scan (a filter's per-scan structures). */
+      using Prepare = std::function<std::shared_ptr<const void> (const pcl::PointCloud<PointXYZIL> &)>;
 
-      /** \brief Items of \a reader; \a depth scans at most are read ahead. */
+      /** \brief Items of \a reader; \a depth scans at most are read ahead. \a prepare, if set,
+        * runs on each scan's world cloud on the reading side, so with \a background it too
+        * overlaps the filtering of the previous scan.
+        */
       ScanPrefetcher (SequenceReader &reader, bool points_in_world, bool skip_bad, bool background,
-                      std::size_t depth = 2);
+                      std::size_t depth = 2, Prepare prepare = Prepare ());
       ~ScanPrefetcher ();
       ScanPrefetcher (const ScanPrefetcher &) = delete;
       ScanPrefetcher &operator= (const ScanPrefetcher &) = delete;
@@ -55,6 +63,7 @@ namespace arcfilter
       SequenceReader &reader_;
       const bool points_in_world_, skip_bad_;
       const std::size_t depth_;
+      const Prepare prepare_;
       bool done_ = false;  // the item that ends the sequence was produced
       std::mutex m_;
       std::condition_variable changed_;

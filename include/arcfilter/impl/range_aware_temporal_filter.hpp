@@ -106,15 +106,55 @@ arcfilter::RangeAwareTemporalFilter<PointT>::findVoxel (std::uint64_t key)
 }
 
 template <typename PointT> void
-arcfilter::RangeAwareTemporalFilter<PointT>::prefetchVoxelAhead (const pcl::Indices &todo, std::size_t j,
-                                                                 std::size_t n) const
+arcfilter::RangeAwareTemporalFilter<PointT>::prefetchVoxelAhead (const pcl::Indices &todo,
+                                                                 const std::vector<std::uint64_t> &keys,
+                                                                 std::size_t j) const
 {
   constexpr std::size_t kAhead = 8;
   if (j + kAhead >= todo.size () || voxel_slots_.empty ())
     return;
   const auto index = todo[j + kAhead];
-  if (index >= 0 && static_cast<std::size_t> (index) < n)
-    __builtin_prefetch (&voxel_slots_[detail::ratfHash (keys_[index]) & (voxel_slots_.size () - 1)]);
+  if (index >= 0 && static_cast<std::size_t> (index) < keys.size ())
+    __builtin_prefetch (&voxel_slots_[detail::ratfHash (keys[index]) & (voxel_slots_.size () - 1)]);
+}
+
+template <typename PointT> void
+arcfilter::RangeAwareTemporalFilter<PointT>::prepare (const PointCloud &cloud, Prepared &out) const
+{
+  const std::size_t n = cloud.size ();
+  out.cloud = &cloud;
+  out.size = n;
+  out.cell = supportCell ();
+  out.voxel = voxel_;
+  out.support = support_;
+  // The finite points of the whole scan: the support and the range image use all of them.
+  out.ids.clear ();
+  out.ids.reserve (n);
+  for (std::size_t i = 0; i < n; ++i)
+  {
+    const PointT &p = cloud[i];
+    if (std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z))
+      out.ids.push_back (static_cast<std::uint32_t> (i));
+  }
+  out.keys.assign (n, 0);
+  for (const auto i : out.ids)
+  {
+    const auto vi = voxelOf (cloud[i].getVector3fMap ());
+    out.keys[i] = detail::ratfPack (vi[0], vi[1], vi[2]);
+  }
+  // R1's grid holds every finite return of the scan. Its cell is R at the arc reach, so one layer
+  // of cells covers every return that R5 does not keep anyway.
+  out.grid.clear ();
+  out.pos.clear ();
+  if (support_ && !out.ids.empty ())
+  {
+    static_assert (sizeof (PointT) % sizeof (float) == 0, "the grid reads x, y, z at a float stride");
+    out.grid.build (reinterpret_cast<const float *> (&cloud[0]), sizeof (PointT) / sizeof (float), out.ids.data (),
+                    out.ids.size (), out.cell);
+    out.pos.resize (n);
+    for (std::uint32_t t = 0; t < out.grid.size (); ++t)
+      out.pos[out.grid.ids ()[t]] = t;
+  }
 }
 
 template <typename PointT> typename arcfilter::RangeAwareTemporalFilter<PointT>::Voxel &
@@ -359,30 +399,24 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   const Eigen::Vector3f origin = input_->sensor_origin_.template head<3> ();
   const Eigen::Matrix3f to_sensor = input_->sensor_orientation_.conjugate ().toRotationMatrix ();
 
-  // Finite points of the whole scan (the support and the range image use all of them).
-  std::vector<std::uint32_t> ids;
-  ids.reserve (n);
-  for (std::size_t i = 0; i < n; ++i)
+  // What the scan alone gives: prepared ahead (see prepare()) or now.
+  const std::shared_ptr<const Prepared> given = std::move (prepared_);
+  const Prepared *pre = given.get ();
+  if (!(pre && pre->cloud == input_.get () && pre->size == n && pre->cell == supportCell () && pre->voxel == voxel_ &&
+        pre->support == support_))
   {
-    const PointT &p = (*input_)[i];
-    if (std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z))
-      ids.push_back (static_cast<std::uint32_t> (i));
+    prepare (*input_, own_);
+    pre = &own_;
   }
+  const std::vector<std::uint32_t> &ids = pre->ids;
+  const VoxelGridIndex &support_grid = pre->grid;
+  const std::vector<std::uint32_t> &support_pos = pre->pos;
+  const std::vector<std::uint64_t> &keys = pre->keys;
 
   // R1: in-scan support within R(rho), looked up only for the returns that need it (most fall
-  // in confirmed voxels), on a grid of every finite return of the scan. Its cell is R at the arc
-  // reach, so one layer of cells covers every return that R5 does not keep anyway. R7 raises the
-  // number of neighbours a weak return needs to K_w; support 2 marks a return that R1 alone keeps.
+  // in confirmed voxels). R7 raises the number of neighbours a weak return needs to K_w;
+  // support 2 marks a return that R1 alone keeps.
   const bool weak = weak_on_ && intensity_valid_ && pcl::traits::has_intensity_v<PointT>;
-  if (support_ && !ids.empty ())
-  {
-    static_assert (sizeof (PointT) % sizeof (float) == 0, "the grid reads x, y, z at a float stride");
-    support_grid_.build (reinterpret_cast<const float *> (&(*input_)[0]), sizeof (PointT) / sizeof (float),
-                         ids.data (), ids.size (), std::max ({r_min_, supportRadius (reach_), 1e-3}));
-    support_pos_.resize (n);
-    for (std::uint32_t t = 0; t < support_grid_.size (); ++t)
-      support_pos_[support_grid_.ids ()[t]] = t;
-  }
   auto supportOf = [&] (pcl::index_t index) -> std::uint8_t {
     if (!support_)
       return 0;
@@ -397,10 +431,10 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     bool beside_surface = false;  // a weak return with a full-strength neighbour
     auto done = [&] { return found >= need || (beside_surface && found >= k_); };
     if (!done ())
-      support_grid_.forEachNear (support_pos_[index], static_cast<double> (R2), [&] (std::uint32_t j) {
+      support_grid.forEachNear (support_pos[index], static_cast<double> (R2), [&] (std::uint32_t j) {
         ++found;
         beside_surface = beside_surface ||
-                         (is_weak && !(detail::ratfIntensity ((*input_)[support_grid_.ids ()[j]]) < weak_below));
+                         (is_weak && !(detail::ratfIntensity ((*input_)[support_grid.ids ()[j]]) < weak_below));
         return done ();
       });
     return done () ? 1 : (found >= k_ ? 2 : 0);
@@ -409,18 +443,12 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   // Decisions.
   const std::uint32_t P = persistenceScans ();
   const std::uint32_t forget = static_cast<std::uint32_t> (std::ceil (tau_forget_ * sensor_.scan_rate));
-  // The keys first, so that each lookup's slot is fetched a few points ahead: the probe's cache
-  // miss was a quarter of the decisions' time.
-  keys_.assign (n, 0);
-  for (const auto i : ids)
-  {
-    const auto vi = voxelOf ((*input_)[i].getVector3fMap ());
-    keys_[i] = detail::ratfPack (vi[0], vi[1], vi[2]);
-  }
+  // Each lookup's slot is fetched a few points ahead: the probe's cache miss was a quarter of the
+  // decisions' time.
   const pcl::Indices &todo = *indices_;
   for (std::size_t j = 0; j < todo.size (); ++j)
   {
-    prefetchVoxelAhead (todo, j, n);
+    prefetchVoxelAhead (todo, keys, j);
     const auto index = todo[j];
     if (index < 0 || static_cast<std::size_t> (index) >= n)
       continue;
@@ -428,7 +456,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     if (!(std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z)))
       continue;
     const Eigen::Vector3f pw = p.getVector3fMap ();
-    const std::uint64_t k = keys_[index];
+    const std::uint64_t k = keys[index];
     Voxel *const voxel = findVoxel (k);  // no insertion before the map update: stays valid
     const bool known = voxel != nullptr;
     bool confirmed = known && voxel->confirmed && persistence_;
@@ -493,14 +521,14 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   // Map update after all decisions of the scan (a scan never confirms its own voxels).
   for (std::size_t j = 0; j < todo.size (); ++j)
   {
-    prefetchVoxelAhead (todo, j, n);
+    prefetchVoxelAhead (todo, keys, j);
     const auto index = todo[j];
     if (index < 0 || static_cast<std::size_t> (index) >= n || reasons_[index] == NonFinite)
       continue;
     const auto r = reasons_[index];
     if (r == Vetoed || r == Revoked)
       continue;  // free-space evidence: this observation neither starts nor extends persistence
-    Voxel &v = voxelAt (keys_[index]);
+    Voxel &v = voxelAt (keys[index]);
     if (!v.seen || (!v.confirmed && v.last + forget < scan_))
       v.first = scan_;
     v.seen = true;
