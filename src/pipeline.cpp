@@ -416,9 +416,10 @@ namespace arcfilter
         ratf->prepare (world, *p);
         return std::shared_ptr<const void> (std::move (p));
       };
-    // Queues deep enough that the filtering thread seldom waits on either side (measured: 2 and 4
-    // left it waiting a fifth of its time).
-    ScanPrefetcher source (reader, cfg.world_frame, cfg.skip_bad_files, prefetch, kReadAhead, std::move (prepare));
+    // Reading now costs more than the rest of the filter, so as many threads read (several scans
+    // at once) as were asked for; each waits while kReadAhead scans are read ahead.
+    ScanPrefetcher source (reader, cfg.world_frame, cfg.skip_bad_files, prefetch, kReadAhead, std::move (prepare),
+                           cfg.filter.threads);
     // Everything a filtered scan changes (files, map, metrics, reports) is posted in scan order;
     // with threads it happens while the next scan is filtered, exactly as it would inline.
     detail::OrderedExecutor effects (prefetch, kEffectsAhead);

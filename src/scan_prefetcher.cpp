@@ -5,24 +5,42 @@
 namespace arcfilter
 {
   ScanPrefetcher::ScanPrefetcher (SequenceReader &reader, bool points_in_world, bool skip_bad, bool background,
-                                  std::size_t depth, Prepare prepare)
+                                  std::size_t depth, Prepare prepare, unsigned threads)
     : reader_ (reader), points_in_world_ (points_in_world), skip_bad_ (skip_bad), depth_ (std::max<std::size_t> (depth, 1)),
-      prepare_ (std::move (prepare))
+      prepare_ (std::move (prepare)), claim_ (reader.position ()), deliver_ (reader.position ()), end_ (reader.size ())
   {
     if (background)
-      thread_ = std::thread ([this] { run (); });
+      for (unsigned t = 0; t < std::max (threads, 1u); ++t)
+        threads_.emplace_back ([this] { run (); });
   }
 
   ScanPrefetcher::~ScanPrefetcher ()
   {
-    if (!thread_.joinable ())
-      return;
     {
       std::lock_guard<std::mutex> lock (m_);
       stop_ = true;
     }
     changed_.notify_all ();
-    thread_.join ();
+    for (auto &t : threads_)
+      t.join ();
+  }
+
+  namespace
+  {
+    // The scan's points moved to the world frame, and what \a prepare makes of them.
+    void
+    finishItem (ScanPrefetcher::Item &item, bool points_in_world, const ScanPrefetcher::Prepare &prepare)
+    {
+      item.kind = ScanPrefetcher::Item::Kind::Scan;
+      // The pipeline needs the points only in the world frame: transformed in place, they cost
+      // no second cloud per scan.
+      item.world = std::move (item.scan.points);
+      item.scan.points = item.world;
+      toWorldFrame (item.scan, points_in_world, *item.world);
+      item.scan.points.reset ();
+      if (prepare)
+        item.prepared = prepare (*item.world);
+    }
   }
 
   ScanPrefetcher::Item
@@ -33,17 +51,7 @@ namespace arcfilter
     try
     {
       if (reader_.next (item.scan))
-      {
-        item.kind = Item::Kind::Scan;
-        // The pipeline needs the points only in the world frame: transformed in place, they
-        // cost no second cloud per scan.
-        item.world = std::move (item.scan.points);
-        item.scan.points = item.world;
-        toWorldFrame (item.scan, points_in_world_, *item.world);
-        item.scan.points.reset ();
-        if (prepare_)
-          item.prepared = prepare_ (*item.world);
-      }
+        finishItem (item, points_in_world_, prepare_);
       else
         last = true;
     }
@@ -68,40 +76,88 @@ namespace arcfilter
     return item;
   }
 
+  ScanPrefetcher::Item
+  ScanPrefetcher::readAt (std::size_t i, std::string &buffer, bool &last)
+  {
+    // As readOne() on a reader at position i: a skipped bad file moves past i, one that ends the
+    // items does not.
+    Item item;
+    last = false;
+    item.position = i + 1;
+    try
+    {
+      reader_.read (i, item.scan, buffer);
+      finishItem (item, points_in_world_, prepare_);
+    }
+    catch (const InputError &)
+    {
+      item = Item ();
+      item.kind = Item::Kind::Bad;
+      item.error = std::current_exception ();
+      last = !skip_bad_;
+      item.position = last ? i : i + 1;
+    }
+    catch (...)
+    {
+      item = Item ();
+      item.kind = Item::Kind::Bad;
+      item.error = std::current_exception ();
+      last = true;
+      item.position = i;
+    }
+    return item;
+  }
+
   void
   ScanPrefetcher::run ()
   {
+    std::string buffer;  // this thread's file buffer, kept from scan to scan
     for (;;)
     {
+      std::size_t i;
+      {
+        std::unique_lock<std::mutex> lock (m_);
+        changed_.wait (lock, [this] { return stop_ || claim_ >= end_ || claim_ < deliver_ + depth_; });
+        if (stop_ || claim_ >= end_)
+          return;
+        i = claim_++;
+        slots_.resize (std::max (slots_.size (), i - deliver_ + 1));
+      }
       bool last;
-      Item item = readOne (last);
-      std::unique_lock<std::mutex> lock (m_);
-      changed_.wait (lock, [this] { return stop_ || queue_.size () < depth_; });
-      if (stop_)
-        return;
-      queue_.push_back ({std::move (item), last});
+      auto item = std::make_unique<Item> (readAt (i, buffer, last));
+      {
+        std::lock_guard<std::mutex> lock (m_);
+        if (i >= deliver_ && i < end_)
+        {
+          slots_[i - deliver_] = {std::move (item), last};
+          if (last)
+            end_ = i + 1;  // nothing after it is read or handed over
+        }
+      }
       changed_.notify_all ();
-      if (last)
-        return;
     }
   }
 
   ScanPrefetcher::Item
   ScanPrefetcher::next ()
   {
-    if (!thread_.joinable ())
+    if (threads_.empty ())
     {
       if (done_)
         return Item ();
       return readOne (done_);
     }
     std::unique_lock<std::mutex> lock (m_);
-    if (done_ && queue_.empty ())
+    changed_.wait (lock, [this] { return deliver_ >= end_ || (!slots_.empty () && slots_.front ().first); });
+    if (deliver_ >= end_)
+    {
+      done_ = true;
       return Item ();
-    changed_.wait (lock, [this] { return !queue_.empty (); });
-    Item item = std::move (queue_.front ().first);
-    done_ = queue_.front ().second;
-    queue_.pop_front ();
+    }
+    Item item = std::move (*slots_.front ().first);
+    slots_.pop_front ();
+    ++deliver_;
+    lock.unlock ();
     changed_.notify_all ();
     return item;
   }

@@ -313,17 +313,23 @@ namespace arcfilter
   {
     if (next_ >= files_.size ())
       return false;
-    readFile (files_[next_], scan, bytes_);
-    scan.index = next_;
-    scan.stamp = static_cast<double> (next_) / scan_rate_hz_;
+    read (next_, scan, bytes_);
+    ++next_;
+    return true;
+  }
+
+  void
+  SequenceReader::read (std::size_t i, Scan &scan, std::string &buffer) const
+  {
+    readFile (files_.at (i), scan, buffer);
+    scan.index = i;
+    scan.stamp = static_cast<double> (i) / scan_rate_hz_;
     if (!poses_.empty ())
     {
-      scan.pose = poses_[next_];
+      scan.pose = poses_[i];
       if (scan.pose.has_stamp)
         scan.stamp = scan.pose.stamp;
     }
-    ++next_;
-    return true;
   }
 
   namespace

@@ -275,12 +275,14 @@ TEST (ScanPrefetcher, SameItemsInTheSameOrderReadAheadOrNot)
   }
   for (const bool skip : {true, false})
   {
-    std::vector<std::string> seen[2];
-    for (const bool background : {false, true})
+    std::vector<std::string> seen[4];
+    for (const int mode : {0, 1, 2, 3})  // inline; 1, 2 and 3 reading threads
     {
       SequenceReader reader (files);
-      ScanPrefetcher source (reader, false, skip, background, 1);
-      auto &log = seen[background];
+      // With as many scans read ahead as threads, the threads read several scans at once.
+      ScanPrefetcher source (reader, false, skip, mode > 0, static_cast<std::size_t> (std::max (mode, 1)),
+                             ScanPrefetcher::Prepare (), static_cast<unsigned> (std::max (mode, 1)));
+      auto &log = seen[mode];
       for (int guard = 0; guard < 20; ++guard)
       {
         auto item = source.next ();
@@ -307,7 +309,8 @@ TEST (ScanPrefetcher, SameItemsInTheSameOrderReadAheadOrNot)
       }
       EXPECT_EQ (source.next ().kind, Kind::End);  // and it stays so
     }
-    EXPECT_EQ (seen[0], seen[1]) << "skip " << skip;
+    for (int mode = 1; mode < 4; ++mode)
+      EXPECT_EQ (seen[0], seen[mode]) << "skip " << skip << " mode " << mode;
     const std::string bad2 = "bad " + (d.path / "s2.pcd").string () + ": empty file (0 bytes)";
     if (skip)
     {
@@ -322,10 +325,11 @@ TEST (ScanPrefetcher, SameItemsInTheSameOrderReadAheadOrNot)
       EXPECT_EQ (seen[0], expect);
     }
   }
-  // Destroyed while its thread waits for room to put a scan: no hang.
+  // Destroyed while its threads wait for room to put a scan: no hang.
   SequenceReader reader (files);
+  for (const unsigned threads : {1u, 2u})
   {
-    ScanPrefetcher source (reader, false, true, true, 1);
+    ScanPrefetcher source (reader, false, true, true, 1, ScanPrefetcher::Prepare (), threads);
     EXPECT_EQ (source.next ().kind, Kind::Scan);
   }
 }

@@ -9,6 +9,7 @@
 #include <mutex>
 #include <thread>
 #include <utility>
+#include <vector>
 
 #include <pcl/point_cloud.h>
 
@@ -18,11 +19,12 @@
 namespace arcfilter
 {
   /** \brief The read end of the pipeline: a SequenceReader's scans, in order, each with its
-    * world-frame cloud, optionally read ahead by a thread of its own.
+    * world-frame cloud, optionally read ahead by threads of its own.
     *
     * Reading and parsing a scan and moving it to the world frame need nothing from the scans
-    * before it, so with \a background they overlap the filtering of the previous scan; the items,
-    * their order and every bad file are the same either way. A bad file is handed over as an
+    * before it, so with \a background they overlap the filtering of the previous scan, and with
+    * more than one reading thread several scans are read at once; the items, their order and
+    * every bad file are the same either way. A bad file is handed over as an
     * item that carries the reader's exception: with \a skip_bad an InputError is skipped over
     * and reading goes on; any other error (or any error without \a skip_bad) ends the items.
     */
@@ -42,12 +44,13 @@ namespace arcfilter
       /** Work on a scan's world cloud that needs no other scan (a filter's per-scan structures). */
       using Prepare = std::function<std::shared_ptr<const void> (const pcl::PointCloud<PointXYZIL> &)>;
 
-      /** \brief Items of \a reader; \a depth scans at most are read ahead. \a prepare, if set,
-        * runs on each scan's world cloud on the reading side, so with \a background it too
-        * overlaps the filtering of the previous scan.
+      /** \brief Items of \a reader, from its position on; \a depth scans at most are read ahead,
+        * by \a threads threads when \a background. \a prepare, if set, runs on each scan's world
+        * cloud on the reading side (on several scans at once with several threads), so with
+        * \a background it too overlaps the filtering of the previous scan.
         */
       ScanPrefetcher (SequenceReader &reader, bool points_in_world, bool skip_bad, bool background,
-                      std::size_t depth = 2, Prepare prepare = Prepare ());
+                      std::size_t depth = 2, Prepare prepare = Prepare (), unsigned threads = 1);
       ~ScanPrefetcher ();
       ScanPrefetcher (const ScanPrefetcher &) = delete;
       ScanPrefetcher &operator= (const ScanPrefetcher &) = delete;
@@ -58,17 +61,22 @@ namespace arcfilter
     private:
       // The next item; \a last: nothing follows it (the end, or a bad file that stops the run).
       Item readOne (bool &last);
+      // Scan i as an item (the threads' readOne); \a last as there.
+      Item readAt (std::size_t i, std::string &buffer, bool &last);
       void run ();
 
       SequenceReader &reader_;
       const bool points_in_world_, skip_bad_;
       const std::size_t depth_;
       const Prepare prepare_;
-      bool done_ = false;  // the item that ends the sequence was produced
+      bool done_ = false;  // the item that ends the sequence was produced (or handed over)
       std::mutex m_;
       std::condition_variable changed_;
-      std::deque<std::pair<Item, bool> > queue_;  // items read ahead, each with readOne's last
+      // Read ahead: slot k holds scan deliver_ + k once read, with readAt's last.
+      std::deque<std::pair<std::unique_ptr<Item>, bool> > slots_;
+      std::size_t claim_ = 0, deliver_ = 0;  // the next scan to read, and to hand over
+      std::size_t end_ = 0;                  // no scan at or after it is handed over
       bool stop_ = false;
-      std::thread thread_;
+      std::vector<std::thread> threads_;
   };
 }

@@ -95,6 +95,11 @@ namespace arcfilter
         */
       bool next (Scan &scan);
 
+      /** \brief Read scan \a i (< size()) as next() would, through \a buffer, without moving the
+        * position. Different threads may read different scans at once. \throws InputError.
+        */
+      void read (std::size_t i, Scan &scan, std::string &buffer) const;
+
       /** \brief Read one PCD file into \a scan (pose from its VIEWPOINT). \throws InputError. */
       static void readFile (const std::filesystem::path &file, Scan &scan);
       /** \brief readFile() reading through \a buffer, whose memory is kept for the next file. */
