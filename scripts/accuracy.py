@@ -146,9 +146,10 @@ FILTERS = {
     'ratf-R5': ['--filter', 'ratf', '--ratf-without', 'reach'],
     'ratf-R6': ['--filter', 'ratf', '--ratf-without', 'map-support'],
     'ratf-R7': ['--filter', 'ratf', '--ratf-without', 'weak'],
+    'ratf-R8': ['--filter', 'ratf', '--ratf-without', 'ring-support'],
 }
 # One rule changed at a time: the default's rules switched off, the opt-in R4 switched on.
-ABLATIONS = ['ratf-R1', 'ratf-R2', 'ratf-R3', 'ratf+R4', 'ratf-R5', 'ratf-R6', 'ratf-R7']
+ABLATIONS = ['ratf-R1', 'ratf-R2', 'ratf-R3', 'ratf+R4', 'ratf-R5', 'ratf-R6', 'ratf-R7', 'ratf-R8']
 
 
 def filter_and_score(build, raw, work, name, extra=()):

@@ -149,6 +149,7 @@ namespace arcfilter
       f->setConfirmation (c.ratf_confirmation, c.ratf_tau_persist);
       f->setFreeSpace (c.ratf_free_space);
       f->setMapSupport (c.ratf_map_support);
+      f->setRingSupport (c.ratf_ring_support);
       f->setVoxelSize (c.ratf_voxel);
       if (c.ratf_weak_k < 1)
         throw std::invalid_argument ("--ratf-weak-k must be >= 1");

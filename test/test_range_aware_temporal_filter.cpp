@@ -417,3 +417,83 @@ TEST (RangeAwareTemporalFilter, R7RawIntensityThresholdFallsAsOneOverRangeSquare
   far.push_back (polarI (20.0, 0.2, 0.f));
   EXPECT_TRUE (has (step (f, far), 0));
 }
+
+namespace
+{
+  // A return at range r, azimuth and elevation in degrees (sensor at the origin, rings about z).
+  template <typename PointT> PointT
+  spherical (double r, double az_deg, double el_deg)
+  {
+    PointT p;
+    p.x = float (r * std::cos (el_deg * kDeg) * std::cos (az_deg * kDeg));
+    p.y = float (r * std::cos (el_deg * kDeg) * std::sin (az_deg * kDeg));
+    p.z = float (r * std::sin (el_deg * kDeg));
+    return p;
+  }
+}
+
+TEST (RangeAwareTemporalFilter, R8APoleHitOncePerRingIsSupportedAcrossRings)
+{
+  // A vertical pole at 20 m, thinner than one azimuth step: one return on each of four rings
+  // (VLP-16, 2 deg apart, same azimuth), 0.70 m from the next, beyond R(20 m) = 0.21 m but within
+  // kappa rho dE = 2.09 m. R1 alone removes all four; R8 keeps them.
+  Cloud pole;
+  for (double el : {-3.0, -1.0, 1.0, 3.0})
+    pole.push_back (spherical<pcl::PointXYZ> (20.0, 30.0, el));
+  Filter f;
+  EXPECT_TRUE (f.getRingSupport ());
+  EXPECT_EQ (step (f, pole), (pcl::Indices{0, 1, 2, 3}));
+  for (int i = 0; i < 4; ++i)
+    EXPECT_EQ (f.getLastReasons ()[i], Filter::AcrossRings) << i;
+  Filter g;
+  g.setRingSupport (false);
+  EXPECT_TRUE (step (g, pole).empty ());
+  Filter h;
+  h.setSupport (false);  // R8 is part of in-scan support
+  EXPECT_TRUE (step (h, pole).empty ());
+}
+
+TEST (RangeAwareTemporalFilter, R8NeedsTheNeighbouringBeamNotJustANearbyReturn)
+{
+  // Pairs of lone returns, each pair 0.7-1.4 m apart (nearer than an arc particle's ~3 m), far
+  // from the other pairs. Each pair breaks one bound of R8's window and is removed; the control
+  // pair, inside every bound, is kept.
+  Cloud c;
+  // 0, 1: adjacent ring but 0.8 deg apart in azimuth (> kappa dA = 0.6 deg).
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 100.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 100.8, 2.0));
+  // 2, 3: the same azimuth but two rings apart (4 deg > 1.5 dE), 1.4 m < kappa rho dE.
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 150.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 150.0, 4.0));
+  // 4, 5: the adjacent ring's beam, but 1.2 m deeper: 1.25 m apart, beyond kappa rho dE
+  // (1.05 m at 10 m, 1.17 m at 11.2 m).
+  c.push_back (spherical<pcl::PointXYZ> (10.0, 200.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (11.2, 200.0, 2.0));
+  // 6, 7: control: the adjacent ring's beam 0.9 m deeper, 0.97 m apart: kept.
+  c.push_back (spherical<pcl::PointXYZ> (10.0, 250.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (10.9, 250.3, 2.0));
+  Filter f;
+  EXPECT_EQ (step (f, c), (pcl::Indices{6, 7}));
+  for (int i = 0; i < 6; ++i)
+    EXPECT_EQ (f.getLastReasons ()[i], Filter::Unsupported) << i;
+}
+
+TEST (RangeAwareTemporalFilter, R8DoesNotSupportAWeakReturn)
+{
+  // The pole of R8's first case, with weak returns (intensity 0): R7 asks for a surface's support
+  // within R(rho), which a neighbouring beam's return is not. With full-strength returns (20)
+  // the pole is kept.
+  CloudI pole;
+  for (double el : {-1.0, 1.0})
+  {
+    auto p = spherical<pcl::PointXYZI> (20.0, 30.0, el);
+    p.intensity = 0.f;
+    pole.push_back (p);
+  }
+  FilterI f;
+  EXPECT_TRUE (step (f, pole).empty ());
+  for (auto &p : pole)
+    p.intensity = 20.f;
+  FilterI g;
+  EXPECT_EQ (step (g, pole), (pcl::Indices{0, 1}));
+}

@@ -98,7 +98,29 @@ namespace arcfilter
     *     point types with an `intensity` field and only while setIntensityValid(true) (a cloud
     *     read from a file without intensity reads 0 everywhere).
     *
-    * A point that is not kept by R1 (with R7's demand, and not vetoed by R4), R2, R3, R5 or R6 is removed. Points with a
+    *  R8 support across rings (setRingSupport). A spinning lidar samples a surface on a grid of
+    *     two steps: rho dA along a ring, which R1's radius covers, and rho dE across rings (dE the
+    *     ring spacing: 2 deg on a VLP-16, 10 dA; 0.4 deg on an HDL-64E). A return whose ring has no
+    *     other return near it (the end of a scan line at an edge, structure thinner than dA such
+    *     as a pole, branch, wire or lattice member, foliage, a surface seen at grazing incidence,
+    *     a dark patch with dropouts) still has its neighbours on the adjacent rings, and R1 alone
+    *     removed it: on KITTI with injected particles (kitti00, 20 frames) these were all of the
+    *     real voxels ratf lost, 20-40 m from the sensor, nearest other return 0.1-1.5 m away,
+    *     where an arc particle's is about 3 m (paper: 3.13 m). A return that R1 leaves unsupported
+    *     (and that R7 does not call weak) is kept when K other returns of the same scan lie in the
+    *     window of its neighbouring beams: elevation within 1.5 dE of its own (the adjacent ring
+    *     on either side, with half a spacing for rings that are unevenly spaced, as on an
+    *     HDL-64E), azimuth within kappa dA (R1's own window along the ring, which also covers the
+    *     lasers' staggered firing azimuths), and within kappa rho dE in 3D: the spacing of
+    *     adjacent rings on a surface seen at incidence up to acos(1 / kappa) = 70.5 deg, R1's
+    *     bound along the ring applied across it. The window is a thin column, not a sphere: an
+    *     isolated particle's neighbour would have to lie exactly on the beam next to it. Only
+    *     the current scan counts, as for R1. Measured (docs/accuracy.md): KITTI real voxels lost
+    *     2.64 -> 0.95 %, every simulated flight's F1 up and no arc voxel more kept; a sphere of
+    *     radius kappa rho dE, or a window of two rings either side, saved more real voxels on
+    *     KITTI but kept arcs on the VLP-16 flights, whose 2 deg rings are far apart.
+    *
+    * A point that is not kept by R1 (with R7's demand, and not vetoed by R4), R2, R3, R5, R6 or R8 is removed. Points with a
     * NaN/Inf coordinate are never kept. Decisions are deterministic (no randomness).
     */
   template <typename PointT>
@@ -150,6 +172,9 @@ namespace arcfilter
       /** \brief R6 on/off (default on). */
       void setMapSupport (bool on) { map_support_ = on; }
       bool getMapSupport () const { return map_support_; }
+      /** \brief R8 on/off (default on; acts only with R1 on). */
+      void setRingSupport (bool on) { ring_support_ = on; }
+      bool getRingSupport () const { return ring_support_; }
       /** \brief R7 on/off, I_weak in intensity units, the least K_w and R_ref in m (defaults on, 1, 3, 0;
         * R_ref = 0: the intensity is range-compensated and I_weak holds at every range).
         */
@@ -182,7 +207,8 @@ namespace arcfilter
       std::size_t confirmedVoxels () const;
 
       /** \brief Why the last call kept or removed each point (diagnostics, tests). */
-      enum Reason : std::uint8_t { NonFinite = 0, Supported, Persistent, Confirmed, Vetoed, Revoked, Unsupported, BeyondReach, Adjacent, Weak };
+      enum Reason : std::uint8_t { NonFinite = 0, Supported, Persistent, Confirmed, Vetoed, Revoked, Unsupported, BeyondReach, Adjacent, Weak,
+                                   AcrossRings };
       const std::vector<std::uint8_t> &getLastReasons () const { return reasons_; }
 
       /** \brief R4 counts for world point \a p against the stored past scans. */
@@ -239,6 +265,7 @@ namespace arcfilter
       double voxel_ = 1.0;
       bool reach_on_ = true;
       bool map_support_ = true;
+      bool ring_support_ = true;
       double reach_ = 40.0;
       bool weak_on_ = true, intensity_valid_ = true;
       float weak_intensity_ = 1.f;

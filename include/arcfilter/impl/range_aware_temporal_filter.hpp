@@ -295,14 +295,17 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
 
   // R1: in-scan support within R(rho), looked up only for the returns that need it (most fall
   // in confirmed voxels), on a grid of every finite return of the scan. Its cell is R at the arc
-  // reach, so one layer of cells covers every return that R5 does not keep anyway. R7 raises the
+  // reach, so one layer of cells covers every return that R5 does not keep anyway (with R8 on,
+  // R8's radius at the reach, kappa reach dE: one grid for both searches measured faster than
+  // a second grid of R8's own, whose build cost more than all of R8's searches). R7 raises the
   // number of neighbours a weak return needs to K_w; support 2 marks a return that R1 alone keeps.
   const bool weak = weak_on_ && intensity_valid_ && pcl::traits::has_intensity_v<PointT>;
+  const double ring_cell = ring_support_ ? kappa_ * sensor_.elevation_step * reach_ : 0.0;
   if (support_ && !ids.empty ())
   {
     static_assert (sizeof (PointT) % sizeof (float) == 0, "the grid reads x, y, z at a float stride");
     support_grid_.build (reinterpret_cast<const float *> (&(*input_)[0]), sizeof (PointT) / sizeof (float),
-                         ids.data (), ids.size (), std::max ({r_min_, supportRadius (reach_), 1e-3}));
+                         ids.data (), ids.size (), std::max ({r_min_, supportRadius (reach_), ring_cell, 1e-3}));
     support_pos_.resize (n);
     for (std::uint32_t t = 0; t < support_grid_.size (); ++t)
       support_pos_[support_grid_.ids ()[t]] = t;
@@ -328,6 +331,38 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         return done ();
       });
     return done () ? 1 : (found >= k_ ? 2 : 0);
+  };
+
+  // R8: support from the neighbouring beams of the sensor's grid, for a return that R1 left
+  // unsupported (and R7 does not call weak). Directions are compared in the sensor frame, where
+  // the rings are cones about z. It searches R1's grid.
+  const double ring_gate = kappa_ * sensor_.elevation_step;       // times rho: the 3D gate
+  // Window: |d elevation| <= 1.5 dE, |d azimuth| <= kappa dA, tested as sines of the angle
+  // differences (no arcus function per candidate; both windows are below 90 deg).
+  const double sin_el = std::sin (std::min (M_PI / 2, 1.5 * sensor_.elevation_step));
+  const double sin_az = std::sin (std::min (M_PI / 2, kappa_ * sensor_.azimuth_step));
+  auto acrossRings = [&] (pcl::index_t index) -> bool {
+    const PointT &p = (*input_)[index];
+    const Eigen::Vector3f pw = p.getVector3fMap ();
+    const double rho = (pw - origin).norm ();
+    if (weak && detail::ratfIntensity (p) < weakThreshold (rho))
+      return false;  // R7: a weak return needs a surface within R(rho), not a beam's neighbour
+    const double G = std::max (r_min_, ring_gate * rho);
+    const Eigen::Vector3d u = (to_sensor * (pw - origin)).template cast<double> ();
+    const double hu = std::hypot (u.x (), u.y ()), nu = u.norm ();
+    int found = 0;
+    support_grid_.forEachNear (support_pos_[index], G * G, [&] (std::uint32_t j) {
+      const Eigen::Vector3d v = (to_sensor * ((*input_)[support_grid_.ids ()[j]].getVector3fMap () - origin)).template cast<double> ();
+      const double hv = std::hypot (v.x (), v.y ()), nv = v.norm ();
+      // sin(el_v - el_u) |u| |v| = z_v h_u - h_v z_u, cos: h_u h_v + z_u z_v; sin(az_v - az_u) h_u h_v
+      // = cross_z, cos: the horizontal dot product.
+      const bool in_ring = hu * hv + u.z () * v.z () > 0.0 && std::fabs (v.z () * hu - hv * u.z ()) <= sin_el * nu * nv;
+      const double cross = u.x () * v.y () - u.y () * v.x (), dot = u.x () * v.x () + u.y () * v.y ();
+      const bool in_column = dot > 0.0 && std::fabs (cross) <= sin_az * hu * hv;
+      found += in_ring && in_column;
+      return found >= k_;
+    });
+    return found >= k_;
   };
 
   // Decisions.
@@ -400,6 +435,13 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         if (near)
           reason = Adjacent;
       }
+      // R8 after R6: both keep, and R6 costs 27 lookups where R8 searches kappa rho dE.
+      if (reason == Unsupported && ring_support_ && support_ && support != 2 && acrossRings (index))
+      {
+        reason = AcrossRings;
+        if (free_space_ && freeSpaceSays (pw, 2, false))  // in-scan support, vetoed as R1's is
+          reason = Vetoed;
+      }
       if (reason == Unsupported && support == 2)
         reason = Weak;  // diagnostics: R1 alone would have kept it
     }
@@ -431,7 +473,8 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     if (index >= 0 && static_cast<std::size_t> (index) < n && reasons_[index] != NonFinite)
     {
       const auto r = reasons_[index];
-      keep = (r == Supported || r == Persistent || r == Confirmed || r == BeyondReach || r == Adjacent) != negative_;
+      keep = (r == Supported || r == Persistent || r == Confirmed || r == BeyondReach || r == Adjacent ||
+              r == AcrossRings) != negative_;
     }
     if (keep)
       indices.push_back (index);
