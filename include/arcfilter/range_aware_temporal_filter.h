@@ -104,10 +104,12 @@ namespace arcfilter
     *     other return near it (the end of a scan line at an edge, structure thinner than dA such
     *     as a pole, branch, wire or lattice member, foliage, a surface seen at grazing incidence,
     *     a dark patch with dropouts) still has its neighbours on the adjacent rings, and R1 alone
-    *     removed it: on KITTI with injected particles (kitti00, 20 frames) these were all of the
-    *     real voxels ratf lost, 20-40 m from the sensor, nearest other return 0.1-1.5 m away,
-    *     where an arc particle's is about 3 m (paper: 3.13 m). A return that R1 leaves unsupported
-    *     (and that R7 does not call weak) is kept when K other returns of the same scan lie in the
+    *     removed it. On KITTI with injected particles (kitti00, 20 frames) every real voxel ratf
+    *     lost without R8 held only returns that R1 left unsupported, mostly 20-40 m from the
+    *     sensor. Their nearest other return was a median 0.25 m away and most often on the
+    *     adjacent ring; an arc particle's is about 3 m away (paper: 3.13 m). A return that R1
+    *     leaves unsupported (and that R7 does not call weak) and that R6 does not keep is kept
+    *     (R4, when on, vetoes it as it vetoes R1's support) when K other returns of the same scan lie in the
     *     window of its neighbouring beams: elevation within 1.5 dE of its own (the adjacent ring
     *     on either side, with half a spacing for rings that are unevenly spaced, as on an
     *     HDL-64E), azimuth within kappa dA (R1's own window along the ring, which also covers the
@@ -116,9 +118,10 @@ namespace arcfilter
     *     bound along the ring applied across it. The window is a thin column, not a sphere: an
     *     isolated particle's neighbour would have to lie exactly on the beam next to it. Only
     *     the current scan counts, as for R1. Measured (docs/accuracy.md): KITTI real voxels lost
-    *     2.64 -> 0.95 %, every simulated flight's F1 up and no arc voxel more kept; a sphere of
-    *     radius kappa rho dE, or a window of two rings either side, saved more real voxels on
-    *     KITTI but kept arcs on the VLP-16 flights, whose 2 deg rings are far apart.
+    *     2.64 -> 0.95 %; F1 up on every simulated flight (3 environments x 3 seeds, 50 m and full
+    *     range) with no arc voxel more kept; WADS point F1 89.5 -> 93.9. A sphere of radius
+    *     kappa rho dE, or a window two rings high, saved more real voxels on KITTI but kept arcs
+    *     on the VLP-16 flights, whose 2 deg rings are far apart.
     *
     * A point that is not kept by R1 (with R7's demand, and not vetoed by R4), R2, R3, R5, R6 or R8 is removed. Points with a
     * NaN/Inf coordinate are never kept. Decisions are deterministic (no randomness).
