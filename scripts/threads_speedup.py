@@ -11,7 +11,7 @@ Writes a Markdown report (default docs/threads.md).
 
 usage: scripts/threads_speedup.py [--build build] [--scans 400] [--reps 7] [--out docs/threads.md]
 """
-import argparse, datetime, filecmp, os, shutil, statistics, subprocess, sys, tempfile, time
+import argparse, datetime, filecmp, json, os, shutil, statistics, subprocess, sys, tempfile, time
 
 from script_common import built_tools, machine
 
@@ -24,10 +24,17 @@ def git_rev():
         return "unknown"
 
 
-def timed(cmd):
+def timed(cmd, metrics):
+    """(process wall, pipeline wall from the metrics file, CPU time of the process), seconds."""
+    before = os.times()
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = os.times()
+    cpu = (after.children_user - before.children_user) + (after.children_system - before.children_system)
+    with open(metrics) as f:
+        pipeline = json.load(f)["wall_s"]
+    return wall, pipeline, cpu
 
 
 def same_tree(a, b):
@@ -52,9 +59,8 @@ def main():
         subprocess.run([sim, "--env", "1", "--seed", "3", "--scans", str(a.scans), "-o", raw, "-q"], check=True)
         setups = {
             "main job (filtered scans + map + metrics)": lambda d: ["--output-dir", os.path.join(d, "out"), "--map",
-                                                                     os.path.join(d, "map.bt"), "--metrics",
-                                                                     os.path.join(d, "m.json")],
-            "map only": lambda d: ["--map", os.path.join(d, "map.bt")],
+                                                                     os.path.join(d, "map.bt")],
+            "map only (+ metrics)": lambda d: ["--map", os.path.join(d, "map.bt")],
         }
         rows = []
         for name, extra in setups.items():
@@ -64,16 +70,22 @@ def main():
                     d = os.path.join(work, f"run{t}")
                     shutil.rmtree(d, ignore_errors=True)
                     os.makedirs(d)
-                    times[t].append(timed([flt, raw, "-q", "--threads", str(t)] + extra(d)))
-                    print(f"{name}: rep {rep + 1}/{a.reps} threads {t}: {times[t][-1]:.3f} s", file=sys.stderr)
+                    m = os.path.join(d, "m.json")
+                    times[t].append(timed([flt, raw, "-q", "--threads", str(t), "--metrics", m] + extra(d), m))
+                    w, pw, cpu = times[t][-1]
+                    print(f"{name}: rep {rep + 1}/{a.reps} threads {t}: {w:.3f} s (pipeline {pw:.3f} s, CPU {cpu:.3f} s)",
+                          file=sys.stderr)
             d1, d2 = os.path.join(work, "run1"), os.path.join(work, "run2")
             # The filtered scans and the map; the metrics hold timings and differ by nature.
             identical = filecmp.cmp(os.path.join(d1, "map.bt"), os.path.join(d2, "map.bt"), shallow=False)
             if os.path.isdir(os.path.join(d1, "out")):
                 identical = identical and same_tree(os.path.join(d1, "out"), os.path.join(d2, "out"))
-            ratios = [x / y for x, y in zip(times[1], times[2])]
-            rows.append((name, statistics.median(times[1]), statistics.median(times[2]), statistics.median(ratios),
-                         min(ratios), max(ratios), identical))
+            med = lambda t, k: statistics.median(x[k] for x in times[t])
+            ratios = [x[0] / y[0] for x, y in zip(times[1], times[2])]
+            pratios = [x[1] / y[1] for x, y in zip(times[1], times[2])]
+            rows.append((name, med(1, 0), med(2, 0), statistics.median(ratios), min(ratios), max(ratios),
+                         med(1, 1), med(2, 1), statistics.median(pratios), min(pratios), max(pratios),
+                         med(1, 2), med(2, 2), identical))
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
@@ -84,16 +96,22 @@ def main():
         f"(git {git_rev()}, {datetime.date.today().isoformat()}). Machine: {machine()}.",
         f"Input: `pcd_simulate --env 1 --seed 3 --scans {a.scans}`; `pcd_filter` defaults (ratf, map at 1 m).",
         "",
-        "With `--threads 2` one thread reads, parses and moves the next scan to the world frame, one",
-        "filters, and the scan's effects (filtered file, map update, metrics, report) run in scan order",
-        "on a third while the next scan is filtered. The runs alternate between 1 and 2 threads; the",
-        "ratio is taken per pair (wall time of 1 thread / 2 threads).",
+        "With `--threads 2` one thread reads, parses and moves the next scan to the world frame and",
+        "builds what the filter derives from that scan alone (for ratf: its finite points, R1's grid",
+        "and voxel keys), one filters, and the scan's effects (filtered file, map update, metrics,",
+        "report) run in scan order on a third while the next scan is filtered. The runs alternate",
+        "between 1 and 2 threads; each ratio is taken per pair (1 thread / 2 threads).",
         "",
-        "| set-up | 1 thread, median wall (s) | 2 threads, median wall (s) | speed-up, median of pairs | range of pairs | outputs identical |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "*Process* is the wall time around the whole process, which includes loading its shared",
+        "libraries (PCL, VTK, OctoMap: about 60 ms here, serial); *pipeline* is the run's own wall time",
+        "from its metrics (`wall_s`: first read to map written). CPU is user + system time of the process.",
+        "",
+        "| set-up | process, 1 / 2 threads (s) | process speed-up, median (range) | pipeline, 1 / 2 threads (s) | pipeline speed-up, median (range) | CPU, 1 / 2 threads (s) | outputs identical |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for name, w1, w2, r, lo, hi, same in rows:
-        lines.append(f"| {name} | {w1:.3f} | {w2:.3f} | {r:.2f}x | {lo:.2f}-{hi:.2f}x | {'yes' if same else 'NO'} |")
+    for name, w1, w2, r, lo, hi, p1, p2, pr, plo, phi, c1, c2, same in rows:
+        lines.append(f"| {name} | {w1:.3f} / {w2:.3f} | {r:.2f}x ({lo:.2f}-{hi:.2f}) | {p1:.3f} / {p2:.3f} | "
+                     f"{pr:.2f}x ({plo:.2f}-{phi:.2f}) | {c1:.3f} / {c2:.3f} | {'yes' if same else 'NO'} |")
     lines.append("")
     with open(a.out, "w") as f:
         f.write("\n".join(lines))
