@@ -120,7 +120,11 @@ namespace arcfilter
   parsePcd (const std::string &bytes, pcl::PCLPointCloud2 &cloud, Eigen::Vector4f &origin,
             Eigen::Quaternionf &orientation)
   {
+    std::vector<std::uint8_t> data;  // the blob's memory outlives the reset, for the next scan
+    data.swap (cloud.data);
     cloud = pcl::PCLPointCloud2 ();
+    data.clear ();
+    cloud.data.swap (data);
     origin = Eigen::Vector4f::Zero ();
     orientation = Eigen::Quaternionf::Identity ();
     if (bytes.empty ())

@@ -13,6 +13,7 @@
 #include <arcfilter/stage_timer.h>
 #include <arcfilter/temporal_probabilistic_radius_filter.h>
 #include "ordered_executor.h"
+#include "recycling_pool.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -38,38 +39,6 @@ namespace arcfilter
   {
     // Scans in flight with threads: read ahead of the filter, and filtered ahead of their effects.
     constexpr std::size_t kReadAhead = 4, kEffectsAhead = 8;
-
-    /** ratf's per-scan structures, made on the reading thread and recycled once the filter is
-      * done with them: a fresh set per scan went to page faults. */
-    class PreparedPool : public std::enable_shared_from_this<PreparedPool>
-    {
-      public:
-        using Prepared = RangeAwareTemporalFilter<PointXYZIL>::Prepared;
-        std::shared_ptr<Prepared>
-        take ()
-        {
-          std::unique_ptr<Prepared> p;
-          {
-            std::lock_guard<std::mutex> lock (m_);
-            if (!free_.empty ())
-            {
-              p = std::move (free_.back ());
-              free_.pop_back ();
-            }
-          }
-          if (!p)
-            p.reset (new Prepared);
-          auto self = shared_from_this ();
-          return std::shared_ptr<Prepared> (p.release (), [self] (Prepared *q) {
-            std::lock_guard<std::mutex> lock (self->m_);
-            self->free_.emplace_back (q);
-          });
-        }
-
-      private:
-        std::mutex m_;
-        std::vector<std::unique_ptr<Prepared> > free_;
-    };
   }
 
   // ---------------------------------------------------------------- StageTimer
@@ -412,7 +381,8 @@ namespace arcfilter
     // side too, so that the filtering thread, the pipeline's serial path, does only the rest.
     ScanPrefetcher::Prepare prepare;
     if (prefetch && ratf)
-      prepare = [ratf, pool = std::make_shared<PreparedPool> ()] (const pcl::PointCloud<PointXYZIL> &world) {
+      prepare = [ratf, pool = detail::RecyclingPool<RangeAwareTemporalFilter<PointXYZIL>::Prepared>::create ()] (
+                  const pcl::PointCloud<PointXYZIL> &world) {
         auto p = pool->take ();
         ratf->prepare (world, *p);
         return std::shared_ptr<const void> (std::move (p));

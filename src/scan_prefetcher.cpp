@@ -2,12 +2,33 @@
 
 #include <algorithm>
 
+#include "recycling_pool.h"
+
 namespace arcfilter
 {
+  namespace
+  {
+    struct Pools
+    {
+      std::shared_ptr<detail::RecyclingPool<pcl::PointCloud<PointXYZIL> > > clouds =
+        detail::RecyclingPool<pcl::PointCloud<PointXYZIL> >::create ();
+      std::shared_ptr<detail::RecyclingPool<pcl::PCLPointCloud2> > blobs = detail::RecyclingPool<pcl::PCLPointCloud2>::create ();
+    };
+
+    // A scan to read into: the parser refills a cloud and blob that nothing else holds in place.
+    void
+    lend (Scan &scan, const std::shared_ptr<void> &pools)
+    {
+      auto &p = *static_cast<Pools *> (pools.get ());
+      scan.points = p.clouds->take ();
+      scan.blob = p.blobs->take ();
+    }
+  }
+
   ScanPrefetcher::ScanPrefetcher (SequenceReader &reader, bool points_in_world, bool skip_bad, bool background,
                                   std::size_t depth, Prepare prepare, unsigned threads)
     : reader_ (reader), points_in_world_ (points_in_world), skip_bad_ (skip_bad), depth_ (std::max<std::size_t> (depth, 1)),
-      prepare_ (std::move (prepare)), claim_ (reader.position ()), deliver_ (reader.position ()), end_ (reader.size ())
+      prepare_ (std::move (prepare)), pools_ (std::make_shared<Pools> ()), claim_ (reader.position ()), deliver_ (reader.position ()), end_ (reader.size ())
   {
     if (background)
       for (unsigned t = 0; t < std::max (threads, 1u); ++t)
@@ -50,6 +71,7 @@ namespace arcfilter
     last = false;
     try
     {
+      lend (item.scan, pools_);
       if (reader_.next (item.scan))
         finishItem (item, points_in_world_, prepare_);
       else
@@ -86,6 +108,7 @@ namespace arcfilter
     item.position = i + 1;
     try
     {
+      lend (item.scan, pools_);
       reader_.read (i, item.scan, buffer);
       finishItem (item, points_in_world_, prepare_);
     }

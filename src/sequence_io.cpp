@@ -406,7 +406,9 @@ namespace arcfilter
   SequenceReader::parseScan (const std::string &bytes, const fs::path &file, Scan &scan)
   {
     scan.path = file;
-    scan.blob.reset (new pcl::PCLPointCloud2);
+    // A blob and cloud that nothing else holds are refilled in place: their memory is reused.
+    if (!scan.blob || scan.blob.use_count () != 1)
+      scan.blob.reset (new pcl::PCLPointCloud2);
     Eigen::Vector4f origin;
     Eigen::Quaternionf orientation;
     try
@@ -459,7 +461,8 @@ namespace arcfilter
 
     scan.has_intensity = fi != nullptr;
     scan.has_label = fl != nullptr;
-    scan.points.reset (new pcl::PointCloud<PointXYZIL>);
+    if (!scan.points || scan.points.use_count () != 1)
+      scan.points.reset (new pcl::PointCloud<PointXYZIL>);
     auto &pts = *scan.points;
     pts.resize (n);
     pts.width = b.width;
@@ -531,7 +534,7 @@ namespace arcfilter
 
   void
   writePcdBinary (const std::string &path, const pcl::PCLPointCloud2 &cloud, const Eigen::Vector4f &origin,
-                  const Eigen::Quaternionf &orientation)
+                  const Eigen::Quaternionf &orientation, std::vector<char> *buffer)
   {
     std::vector<const pcl::PCLPointField *> fields;
     std::size_t packed = 0;
@@ -569,7 +572,9 @@ namespace arcfilter
     std::snprintf (vp, sizeof vp, "%.9g %.9g %.9g %.9g %.9g %.9g %.9g", origin[0], origin[1], origin[2],
                    orientation.w (), orientation.x (), orientation.y (), orientation.z ());
     h << "\nWIDTH " << n << "\nHEIGHT 1\nVIEWPOINT " << vp << "\nPOINTS " << n << "\nDATA binary\n";
-    std::vector<char> data (static_cast<std::size_t> (n * packed));
+    std::vector<char> own;
+    std::vector<char> &data = buffer ? *buffer : own;
+    data.resize (static_cast<std::size_t> (n * packed));
     std::size_t k = 0;
     for (std::uint32_t row = 0; row < cloud.height; ++row)
       for (std::uint32_t col = 0; col < cloud.width; ++col)
@@ -611,10 +616,10 @@ namespace arcfilter
   }
 
   fs::path
-  PcdSequenceWriter::write (const Scan &scan, const pcl::Indices &kept) const
+  PcdSequenceWriter::write (const Scan &scan, const pcl::Indices &kept)
   {
     const auto &in = *scan.blob;
-    pcl::PCLPointCloud2 out;
+    pcl::PCLPointCloud2 &out = out_;
     out.header = in.header;
     out.fields = in.fields;
     out.point_step = in.point_step;
@@ -636,7 +641,7 @@ namespace arcfilter
     std::error_code ec;
     try
     {
-      writePcdBinary (tmp.string (), out, scan.viewpoint_origin, scan.viewpoint_orientation);
+      writePcdBinary (tmp.string (), out, scan.viewpoint_origin, scan.viewpoint_orientation, &packed_);
     }
     catch (const std::runtime_error &)
     {

@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include <string>
+#include <vector>
 
 #include <pcl/conversions.h>
 #include <pcl/types.h>
@@ -14,9 +15,11 @@ namespace arcfilter
   /** \brief Write \a cloud as a binary PCD, fields packed in their order, VIEWPOINT in full float
     * precision (PCL's own writer keeps 6 significant digits: ~1e-4 m off at 100 m).
     * Not atomic by itself. \throws std::runtime_error "PATH: problem" when the write fails.
+    * \a buffer, if given, holds the packed points and keeps its memory for the next call.
     */
   void writePcdBinary (const std::string &path, const pcl::PCLPointCloud2 &cloud,
-                       const Eigen::Vector4f &origin, const Eigen::Quaternionf &orientation);
+                       const Eigen::Vector4f &origin, const Eigen::Quaternionf &orientation,
+                       std::vector<char> *buffer = nullptr);
 
   /** \brief writePcdBinary for a typed cloud, with its sensor_origin_ / sensor_orientation_. */
   template <typename PointT> void
@@ -40,13 +43,17 @@ namespace arcfilter
       /** \brief Create (if needed) and check \a output_dir. \throws InputError when not writable. */
       explicit PcdSequenceWriter (const std::filesystem::path &output_dir);
 
-      /** \brief Write the \a kept points of \a scan; returns the file written. \throws InputError. */
-      std::filesystem::path write (const Scan &scan, const pcl::Indices &kept) const;
+      /** \brief Write the \a kept points of \a scan; returns the file written. \throws InputError.
+        * One call at a time: the writer keeps its buffers from scan to scan.
+        */
+      std::filesystem::path write (const Scan &scan, const pcl::Indices &kept);
 
       /** \brief The output directory. */
       const std::filesystem::path &directory () const { return dir_; }
 
     private:
       std::filesystem::path dir_;
+      pcl::PCLPointCloud2 out_;     // the kept points, as read
+      std::vector<char> packed_;    // the same, packed for the file
   };
 }

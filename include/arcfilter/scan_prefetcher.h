@@ -69,6 +69,7 @@ namespace arcfilter
       const bool points_in_world_, skip_bad_;
       const std::size_t depth_;
       const Prepare prepare_;
+      std::shared_ptr<void> pools_;  // the clouds and blobs handed out, recycled (recycling_pool.h)
       bool done_ = false;  // the item that ends the sequence was produced (or handed over)
       std::mutex m_;
       std::condition_variable changed_;
