@@ -138,20 +138,6 @@ namespace arcfilter
     for (std::size_t ci = task * kCellsPerBuildTask; ci < c_end; ++ci)
     {
       const Cell &c = g.cells_[ci];
-      auto *b = g.order_.data () + c.begin, *e = g.order_.data () + c.end;
-      if (e - b <= 16)
-      {
-        for (auto *i = b + 1; i < e; ++i)
-        {
-          const auto v = *i;
-          auto *j = i;
-          for (; j > b && v < *(j - 1); --j)
-            *j = *(j - 1);
-          *j = v;
-        }
-      }
-      else
-        std::sort (b, e);
       // The octant from u - c, which is exact: the octant boxes tile the cell exactly, so two
       // points of one octant are at most half a cell apart per axis. u - c is outside [0, 1)
       // only where coord() clamped, and such points get no octant.
@@ -218,12 +204,34 @@ namespace arcfilter
       c.end = offset;
       offset += count;
     }
-    order_.resize (n);
+    // The points go to their cells in (x, k) order, so each cell's run comes out sorted by x: a
+    // stable radix sort of the whole scan by x (three 11-bit passes) costs less than sorting
+    // every cell, which with metre-size cells was a fifth of the build.
+    xkey_.resize (n);
+    by_x_.resize (n);
+    by_x_tmp_.resize (n);
     for (std::size_t k = 0; k < n; ++k)
     {
-      Cell &c = cells_[cell_of_[k]];
       const std::uint32_t id = ids ? ids[k] : static_cast<std::uint32_t> (k);
-      order_[c.end++] = (static_cast<std::uint64_t> (orderedBits (base[static_cast<std::size_t> (id) * stride])) << 32) | k;
+      xkey_[k] = orderedBits (base[static_cast<std::size_t> (id) * stride]);
+      by_x_[k] = static_cast<std::uint32_t> (k);
+    }
+    for (int shift = 0; shift < 33; shift += 11)
+    {
+      std::uint32_t count[2049] = {};
+      for (std::size_t k = 0; k < n; ++k)
+        ++count[((xkey_[by_x_[k]] >> shift) & 2047u) + 1];
+      for (int b = 0; b < 2048; ++b)
+        count[b + 1] += count[b];
+      for (std::size_t k = 0; k < n; ++k)
+        by_x_tmp_[count[(xkey_[by_x_[k]] >> shift) & 2047u]++] = by_x_[k];
+      by_x_.swap (by_x_tmp_);
+    }
+    order_.resize (n);
+    for (std::size_t j = 0; j < n; ++j)
+    {
+      const std::uint32_t k = by_x_[j];
+      order_[cells_[cell_of_[k]].end++] = (static_cast<std::uint64_t> (xkey_[k]) << 32) | k;
     }
     x_.resize (n); y_.resize (n); z_.resize (n); id_.resize (n); oct_.resize (n);
     oct_count_.resize (8 * cells_.size ());
