@@ -387,10 +387,11 @@ namespace arcfilter
         ratf->prepare (world, *p);
         return std::shared_ptr<const void> (std::move (p));
       };
-    // Reading now costs more than the rest of the filter, so as many threads read (several scans
-    // at once) as were asked for; each waits while kReadAhead scans are read ahead.
+    // N - 1 threads read (several scans at once when N > 2), each waiting while kReadAhead scans
+    // are read ahead. With N = 2 a second reader measured slower: the same work cost a fifth more
+    // CPU on 4 threads than on 3.
     ScanPrefetcher source (reader, cfg.world_frame, cfg.skip_bad_files, prefetch, kReadAhead, std::move (prepare),
-                           cfg.filter.threads);
+                           cfg.filter.threads > 2 ? cfg.filter.threads - 1 : 1u);
     // Everything a filtered scan changes (files, map, metrics, reports) is posted in scan order;
     // with threads it happens while the next scan is filtered, exactly as it would inline.
     detail::OrderedExecutor effects (prefetch, kEffectsAhead);
