@@ -220,7 +220,9 @@ def main():
         for f in a.filters + abl:
             k = 'kitti/%s' % f
             if k not in res:
-                res[k] = filter_and_score(a.build, raw, a.work, f, ['--azimuth-resolution', '0.08', '--ring-spacing', '0.4'])
+                # The HDL-64E's geometry at KITTI's 10 Hz: 0.18 deg between a laser's returns (0.09
+                # at 5 Hz; measured in these frames: median 0.179), 64 lasers over 26.9 deg.
+                res[k] = filter_and_score(a.build, raw, a.work, f, ['--azimuth-resolution', '0.18', '--ring-spacing', '0.4'])
                 sys.stderr.write('%s real voxels lost %d\n' % (k, res[k]['voxel']['fp']))
                 save()
     if 'wads' in a.sets:
