@@ -66,14 +66,64 @@ namespace arcfilter
     }
 
     void
+    OrderedExecutor::poke ()
+    {
+      {
+        std::lock_guard<std::mutex> lock (m_);
+        poked_ = true;
+      }
+      changed_.notify_all ();
+    }
+
+    void
+    OrderedExecutor::setIdleWork (std::function<bool ()> work)
+    {
+      {
+        std::lock_guard<std::mutex> lock (m_);
+        idle_ = std::move (work);
+        poked_ = true;  // the thread may already be asleep, waiting for a job
+      }
+      changed_.notify_all ();
+    }
+
+    void
     OrderedExecutor::run ()
     {
       std::unique_lock<std::mutex> lock (m_);
       for (;;)
       {
-        changed_.wait (lock, [this] { return stop_ || !queue_.empty (); });
         if (stop_)
           return;
+        if (idle_ && queue_.size () + 1 < depth_)
+        {
+          // Room left for the poster: the idle work first. A poke after it found nothing to do
+          // leaves poked_ set, so the wait below cannot miss it.
+          poked_ = false;
+          lock.unlock ();
+          bool did = false;
+          try
+          {
+            did = idle_ ();
+          }
+          catch (...)
+          {
+            lock.lock ();
+            error_ = std::current_exception ();  // reported by the next post() or drain()
+            idle_ = nullptr;
+            changed_.notify_all ();
+            continue;
+          }
+          lock.lock ();
+          if (did)
+            continue;
+          changed_.wait (lock, [this] { return stop_ || !queue_.empty () || poked_; });
+        }
+        else
+          changed_.wait (lock, [this] { return stop_ || !queue_.empty () || (idle_ && poked_); });
+        if (stop_)
+          return;
+        if (queue_.empty ())
+          continue;  // poked: look for idle work again
         std::function<void ()> job = std::move (queue_.front ());
         queue_.pop_front ();
         busy_ = true;

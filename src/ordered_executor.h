@@ -30,6 +30,12 @@ namespace arcfilter
         void post (std::function<void ()> job);
         /** Wait until every posted job has run; rethrows the first job error. */
         void drain ();
+        /** Background only, before the first post(): \a work runs on the thread between jobs and
+          * returns whether it did anything. Jobs go first only when the queue is nearly full, so
+          * the thread's spare time goes to \a work (the pipeline's read-ahead). */
+        void setIdleWork (std::function<bool ()> work);
+        /** There may be idle work again: wake the thread if it sleeps. */
+        void poke ();
 
       private:
         void run ();
@@ -41,6 +47,8 @@ namespace arcfilter
         std::size_t depth_;
         bool busy_ = false, stop_ = false;
         bool failed_once_ = false;  // a job's error was rethrown: later jobs are dropped
+        bool poked_ = false;
+        std::function<bool ()> idle_;
         std::exception_ptr error_;
         std::thread thread_;
     };

@@ -387,14 +387,21 @@ namespace arcfilter
         ratf->prepare (world, *p);
         return std::shared_ptr<const void> (std::move (p));
       };
-    // N - 1 threads read (several scans at once when N > 2), each waiting while kReadAhead scans
-    // are read ahead. With N = 2 a second reader measured slower: the same work cost a fifth more
-    // CPU on 4 threads than on 3.
+    // With N = 2, one thread filters and the other both reads ahead (kReadAhead scans) and applies
+    // the filtered scans' effects: three threads on two cores measured 20-25 % idle, because the
+    // scheduler kept each thread on its core and the two that shared one had the most work. With
+    // N > 2, N - 1 threads read (several scans at once) and one applies the effects.
+    const bool driven = prefetch && cfg.filter.threads == 2;
     ScanPrefetcher source (reader, cfg.world_frame, cfg.skip_bad_files, prefetch, kReadAhead, std::move (prepare),
-                           cfg.filter.threads > 2 ? cfg.filter.threads - 1 : 1u);
+                           driven ? 0u : std::max (1u, cfg.filter.threads - 1));
     // Everything a filtered scan changes (files, map, metrics, reports) is posted in scan order;
     // with threads it happens while the next scan is filtered, exactly as it would inline.
     detail::OrderedExecutor effects (prefetch, kEffectsAhead);
+    if (driven)
+    {
+      effects.setIdleWork ([&source] { return source.readAhead (); });
+      source.setOnRoom ([&effects] { effects.poke (); });
+    }
     try
     {
       while (true)

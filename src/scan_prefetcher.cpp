@@ -30,8 +30,9 @@ namespace arcfilter
     : reader_ (reader), points_in_world_ (points_in_world), skip_bad_ (skip_bad), depth_ (std::max<std::size_t> (depth, 1)),
       prepare_ (std::move (prepare)), pools_ (std::make_shared<Pools> ()), claim_ (reader.position ()), deliver_ (reader.position ()), end_ (reader.size ())
   {
+    driven_ = background && threads == 0;
     if (background)
-      for (unsigned t = 0; t < std::max (threads, 1u); ++t)
+      for (unsigned t = 0; t < threads; ++t)
         threads_.emplace_back ([this] { run (); });
   }
 
@@ -110,7 +111,8 @@ namespace arcfilter
     {
       lend (item.scan, pools_);
       reader_.read (i, item.scan, buffer);
-      finishItem (item, points_in_world_, prepare_);
+      // Driven, the reading thread prepares only when it has nothing else to do (readAhead()).
+      finishItem (item, points_in_world_, driven_ ? Prepare () : prepare_);
     }
     catch (const InputError &)
     {
@@ -132,6 +134,38 @@ namespace arcfilter
   }
 
   void
+  ScanPrefetcher::readClaimed (std::size_t i, std::string &buffer)
+  {
+    bool last = true;
+    std::unique_ptr<Item> item;
+    try
+    {
+      item = std::make_unique<Item> (readAt (i, buffer, last));
+    }
+    catch (...)
+    {
+      // readAt() catches what reading throws; this is the item's own allocation. The slot must
+      // still be filled, or next() would wait for it forever.
+      item = std::make_unique<Item> ();
+      item->kind = Item::Kind::Bad;
+      item->error = std::current_exception ();
+      item->position = i;
+      last = true;
+    }
+    {
+      std::lock_guard<std::mutex> lock (m_);
+      if (i >= deliver_ && i < end_)
+      {
+        slots_[i - deliver_].item = std::move (item);
+        slots_[i - deliver_].last = last;
+        if (last)
+          end_ = i + 1;  // nothing after it is read or handed over
+      }
+    }
+    changed_.notify_all ();
+  }
+
+  void
   ScanPrefetcher::run ()
   {
     std::string buffer;  // this thread's file buffer, kept from scan to scan
@@ -146,42 +180,89 @@ namespace arcfilter
         i = claim_++;
         slots_.resize (std::max (slots_.size (), i - deliver_ + 1));
       }
-      bool last;
-      auto item = std::make_unique<Item> (readAt (i, buffer, last));
-      {
-        std::lock_guard<std::mutex> lock (m_);
-        if (i >= deliver_ && i < end_)
-        {
-          slots_[i - deliver_] = {std::move (item), last};
-          if (last)
-            end_ = i + 1;  // nothing after it is read or handed over
-        }
-      }
-      changed_.notify_all ();
+      readClaimed (i, buffer);
     }
+  }
+
+  bool
+  ScanPrefetcher::readAhead ()
+  {
+    std::size_t i;
+    Slot *todo = nullptr;
+    {
+      std::lock_guard<std::mutex> lock (m_);
+      if (!driven_ || stop_)
+        return false;
+      if (claim_ >= end_ || claim_ >= deliver_ + depth_)
+      {
+        // Nothing to read: prepare the oldest scan read without it. next() does not hand a slot
+        // over while it is being prepared, so the slot stays put.
+        if (!prepare_)
+          return false;
+        for (auto &slot : slots_)
+          if (slot.item && !slot.preparing && slot.item->kind == Item::Kind::Scan && !slot.item->prepared)
+          {
+            todo = &slot;
+            break;
+          }
+        if (!todo)
+          return false;
+        todo->preparing = true;
+      }
+      else
+      {
+        i = claim_++;
+        slots_.resize (std::max (slots_.size (), i - deliver_ + 1));
+      }
+    }
+    if (!todo)
+    {
+      readClaimed (i, driven_buffer_);  // one caller thread at a time reads through this buffer
+      return true;
+    }
+    std::shared_ptr<const void> prepared;
+    try
+    {
+      prepared = prepare_ (*todo->item->world);
+    }
+    catch (...)
+    {
+      // Left unprepared: its user derives the same structures itself.
+    }
+    {
+      std::lock_guard<std::mutex> lock (m_);
+      todo->item->prepared = std::move (prepared);
+      todo->preparing = false;
+    }
+    changed_.notify_all ();
+    return true;
   }
 
   ScanPrefetcher::Item
   ScanPrefetcher::next ()
   {
-    if (threads_.empty ())
+    if (threads_.empty () && !driven_)
     {
       if (done_)
         return Item ();
       return readOne (done_);
     }
     std::unique_lock<std::mutex> lock (m_);
-    changed_.wait (lock, [this] { return deliver_ >= end_ || (!slots_.empty () && slots_.front ().first); });
+    changed_.wait (lock, [this] {
+      return deliver_ >= end_ || (!slots_.empty () && slots_.front ().item && !slots_.front ().preparing);
+    });
     if (deliver_ >= end_)
     {
       done_ = true;
       return Item ();
     }
-    Item item = std::move (*slots_.front ().first);
+    Item item = std::move (*slots_.front ().item);
     slots_.pop_front ();
     ++deliver_;
     lock.unlock ();
     changed_.notify_all ();
+    if (on_room_)
+      on_room_ ();
     return item;
   }
 }

@@ -2,7 +2,10 @@
 #include <arcfilter/scan_prefetcher.h>
 #include <arcfilter/sequence_reader.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <thread>
 #include <fstream>
 #include <limits>
 
@@ -275,13 +278,32 @@ TEST (ScanPrefetcher, SameItemsInTheSameOrderReadAheadOrNot)
   }
   for (const bool skip : {true, false})
   {
-    std::vector<std::string> seen[4];
-    for (const int mode : {0, 1, 2, 3})  // inline; 1, 2 and 3 reading threads
+    std::vector<std::string> seen[5];
+    for (const int mode : {0, 1, 2, 3, 4})  // inline; 1, 2 and 3 reading threads; driven by a thread of ours
     {
       SequenceReader reader (files);
-      // With as many scans read ahead as threads, the threads read several scans at once.
-      ScanPrefetcher source (reader, false, skip, mode > 0, static_cast<std::size_t> (std::max (mode, 1)),
-                             ScanPrefetcher::Prepare (), static_cast<unsigned> (std::max (mode, 1)));
+      // With as many scans read ahead as threads, the threads read several scans at once. Driven,
+      // the reading thread also prepares scans it read (the hook's result rides on the item).
+      std::atomic<int> prepared_count{0};
+      ScanPrefetcher::Prepare hook = [&] (const pcl::PointCloud<arcfilter::PointXYZIL> &w) {
+        ++prepared_count;
+        return std::shared_ptr<const void> (std::make_shared<std::size_t> (w.size ()));
+      };
+      const bool driven = mode == 4;
+      ScanPrefetcher source (reader, false, skip, mode > 0, driven ? 3 : static_cast<std::size_t> (std::max (mode, 1)),
+                             driven ? hook : ScanPrefetcher::Prepare (), driven ? 0u : static_cast<unsigned> (std::max (mode, 1)));
+      std::atomic<bool> stop{false};
+      std::thread driver;
+      if (driven)
+        driver = std::thread ([&] {
+          while (!stop)
+            if (!source.readAhead ())
+              std::this_thread::yield ();
+        });
+      // Driven: the driver fills the read-ahead, then prepares what it holds; wait for that, so
+      // that prepared items are handed over for sure.
+      for (int wait = 0; driven && prepared_count.load () == 0 && wait < 10000; ++wait)
+        std::this_thread::sleep_for (std::chrono::milliseconds (1));
       auto &log = seen[mode];
       for (int guard = 0; guard < 20; ++guard)
       {
@@ -300,6 +322,10 @@ TEST (ScanPrefetcher, SameItemsInTheSameOrderReadAheadOrNot)
           }
           continue;
         }
+        if (item.prepared)
+        {
+          EXPECT_EQ (*std::static_pointer_cast<const std::size_t> (item.prepared), item.world->size ());
+        }
         // The world cloud is the scan moved by its VIEWPOINT pose.
         const Eigen::Vector3f w = (*item.world)[0].getVector3fMap ();
         const Eigen::Vector3f expect = c.sensor_orientation_ * Eigen::Vector3f (1.f, 2.f, 3.f) + c.sensor_origin_.head<3> ();
@@ -308,8 +334,15 @@ TEST (ScanPrefetcher, SameItemsInTheSameOrderReadAheadOrNot)
                        std::to_string (item.position));
       }
       EXPECT_EQ (source.next ().kind, Kind::End);  // and it stays so
+      stop = true;
+      if (driver.joinable ())
+        driver.join ();
+      if (driven)
+      {
+        EXPECT_GT (prepared_count.load (), 0);  // the driver prepared scans while ahead
+      }
     }
-    for (int mode = 1; mode < 4; ++mode)
+    for (int mode = 1; mode < 5; ++mode)
       EXPECT_EQ (seen[0], seen[mode]) << "skip " << skip << " mode " << mode;
     const std::string bad2 = "bad " + (d.path / "s2.pcd").string () + ": empty file (0 bytes)";
     if (skip)

@@ -47,7 +47,9 @@ namespace arcfilter
       /** \brief Items of \a reader, from its position on; \a depth scans at most are read ahead,
         * by \a threads threads when \a background. \a prepare, if set, runs on each scan's world
         * cloud on the reading side (on several scans at once with several threads), so with
-        * \a background it too overlaps the filtering of the previous scan.
+        * \a background it too overlaps the filtering of the previous scan. With \a background
+        * and \a threads = 0 the reading is done by another thread of the caller's through
+        * readAhead().
         */
       ScanPrefetcher (SequenceReader &reader, bool points_in_world, bool skip_bad, bool background,
                       std::size_t depth = 2, Prepare prepare = Prepare (), unsigned threads = 1);
@@ -58,11 +60,21 @@ namespace arcfilter
       /** \brief The next item; after an End (or a Bad that ends them) only End. */
       Item next ();
 
+      /** \brief With threads = 0: read one scan ahead if there is room, else run prepare on the
+        * oldest scan read ahead without it (a scan handed over unprepared is left to its user);
+        * false when there was nothing to do. One thread at a time.
+        */
+      bool readAhead ();
+      /** \brief With threads = 0: called (outside any lock) each time next() makes room. */
+      void setOnRoom (std::function<void ()> on_room) { on_room_ = std::move (on_room); }
+
     private:
       // The next item; \a last: nothing follows it (the end, or a bad file that stops the run).
       Item readOne (bool &last);
       // Scan i as an item (the threads' readOne); \a last as there.
       Item readAt (std::size_t i, std::string &buffer, bool &last);
+      // Read the claimed scan i into its slot.
+      void readClaimed (std::size_t i, std::string &buffer);
       void run ();
 
       SequenceReader &reader_;
@@ -74,7 +86,16 @@ namespace arcfilter
       std::mutex m_;
       std::condition_variable changed_;
       // Read ahead: slot k holds scan deliver_ + k once read, with readAt's last.
-      std::deque<std::pair<std::unique_ptr<Item>, bool> > slots_;
+      struct Slot
+      {
+        std::unique_ptr<Item> item;
+        bool last = false;       // readAt's last
+        bool preparing = false;  // readAhead() runs prepare on it: not handed over yet
+      };
+      std::deque<Slot> slots_;
+      bool driven_ = false;  // read by readAhead(), on a thread of the caller's
+      std::string driven_buffer_;
+      std::function<void ()> on_room_;
       std::size_t claim_ = 0, deliver_ = 0;  // the next scan to read, and to hand over
       std::size_t end_ = 0;                  // no scan at or after it is handed over
       bool stop_ = false;
