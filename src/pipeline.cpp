@@ -25,7 +25,6 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <mutex>
 #include <sstream>
 #include <stdexcept>
 #include <sys/resource.h>
@@ -377,8 +376,9 @@ namespace arcfilter
     pcl::Indices kept;
     std::string last_fields;
     const std::size_t total = reader.size ();
-    // With threads, what ratf derives from a scan alone (half its time) is made on the reading
-    // side too, so that the filtering thread, the pipeline's serial path, does only the rest.
+    // With threads, what ratf derives from a scan alone (half its time) is made off the filtering
+    // thread when possible (with N = 2 when the other thread has nothing else to do), so that the
+    // filtering thread, the pipeline's serial path, does only the rest.
     ScanPrefetcher::Prepare prepare;
     if (prefetch && ratf)
       prepare = [ratf, pool = detail::RecyclingPool<RangeAwareTemporalFilter<PointXYZIL>::Prepared>::create ()] (
