@@ -94,8 +94,8 @@ namespace arcfilter
     constexpr std::size_t kPointsPerBuildTask = 4096;
     constexpr std::size_t kCellsPerBuildTask = 64;
 
-    /** The bits of a finite float as an unsigned key with the float's order, so (x, k) pairs sort
-      * as single 64-bit integers. */
+    /** The bits of a finite float as an unsigned key with the float's order, so a radix sort of
+      * the keys sorts the floats. */
     inline std::uint32_t
     orderedBits (float v)
     {
@@ -145,7 +145,7 @@ namespace arcfilter
       std::uint32_t count[kNoOctant + 1] = {};
       for (std::uint32_t t = c.begin; t < c.end; ++t)
       {
-        const auto k = static_cast<std::uint32_t> (g.order_[t]);
+        const std::uint32_t k = g.order_[t];
         const std::uint32_t id = ctx.ids ? ctx.ids[k] : k;
         const float *p = ctx.base + static_cast<std::size_t> (id) * ctx.stride;
         g.x_[t] = p[0]; g.y_[t] = p[1]; g.z_[t] = p[2];
@@ -231,7 +231,7 @@ namespace arcfilter
     for (std::size_t j = 0; j < n; ++j)
     {
       const std::uint32_t k = by_x_[j];
-      order_[cells_[cell_of_[k]].end++] = (static_cast<std::uint64_t> (xkey_[k]) << 32) | k;
+      order_[cells_[cell_of_[k]].end++] = k;
     }
     x_.resize (n); y_.resize (n); z_.resize (n); id_.resize (n); oct_.resize (n);
     oct_count_.resize (8 * cells_.size ());

@@ -199,7 +199,7 @@ namespace arcfilter
       // build scratch
       std::vector<std::uint32_t> cell_of_;
       std::vector<std::int32_t> coords_;
-      std::vector<std::uint64_t> order_;  // (ordered x bits << 32) | k
+      std::vector<std::uint32_t> order_;  // point k, grouped by cell, in x order within each
       std::vector<std::uint32_t> xkey_, by_x_, by_x_tmp_;  // points in x order (radix sort)
   };
 
