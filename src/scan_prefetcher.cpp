@@ -68,34 +68,17 @@ namespace arcfilter
   ScanPrefetcher::Item
   ScanPrefetcher::readOne (bool &last)
   {
-    Item item;
-    last = false;
-    try
+    const std::size_t i = reader_.position ();
+    if (i >= reader_.size ())
     {
-      lend (item.scan, pools_);
-      if (reader_.next (item.scan))
-        finishItem (item, points_in_world_, prepare_);
-      else
-        last = true;
-    }
-    catch (const InputError &)
-    {
-      item = Item ();
-      item.kind = Item::Kind::Bad;
-      item.error = std::current_exception ();
-      if (skip_bad_)
-        reader_.skip ();
-      else
-        last = true;
-    }
-    catch (...)
-    {
-      item = Item ();
-      item.kind = Item::Kind::Bad;
-      item.error = std::current_exception ();
       last = true;
+      Item end;
+      end.position = i;
+      return end;
     }
-    item.position = reader_.position ();
+    Item item = readAt (i, buffer_, last);
+    if (item.position > i)
+      reader_.skip ();  // past a scan read, or a bad file skipped over
     return item;
   }
 
@@ -217,7 +200,7 @@ namespace arcfilter
     }
     if (!todo)
     {
-      readClaimed (i, driven_buffer_);  // one caller thread at a time reads through this buffer
+      readClaimed (i, buffer_);  // one caller thread at a time reads through this buffer
       return true;
     }
     std::shared_ptr<const void> prepared;

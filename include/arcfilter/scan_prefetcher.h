@@ -71,7 +71,7 @@ namespace arcfilter
     private:
       // The next item; \a last: nothing follows it (the end, or a bad file that stops the run).
       Item readOne (bool &last);
-      // Scan i as an item (the threads' readOne); \a last as there.
+      // Scan i as an item, whatever the reader's position; \a last as readOne's.
       Item readAt (std::size_t i, std::string &buffer, bool &last);
       // Read the claimed scan i into its slot.
       void readClaimed (std::size_t i, std::string &buffer);
@@ -94,7 +94,7 @@ namespace arcfilter
       };
       std::deque<Slot> slots_;
       bool driven_ = false;  // read by readAhead(), on a thread of the caller's
-      std::string driven_buffer_;
+      std::string buffer_;  // the file buffer of readOne() and readAhead() (one thread each)
       std::function<void ()> on_room_;
       std::size_t claim_ = 0, deliver_ = 0;  // the next scan to read, and to hand over
       std::size_t end_ = 0;                  // no scan at or after it is handed over
