@@ -108,7 +108,7 @@ main (int argc, char **argv)
                   "At the end, render the before/after of the run to this PNG (needs --output-dir or --map)");
 #endif
   app.add_flag ("--skip-bad", cfg.skip_bad_files, "Skip unreadable or malformed files (counted) instead of stopping");
-  app.add_option ("--threads", threads, "Threads: from 2 on, one reads the next scan ahead and the others run the TPRF/ROR searches; results do not depend on it")->check (CLI::Range (1, 256))->capture_default_str ();
+  app.add_option ("--threads", threads, "Threads: with 2, one filters and the other reads scans ahead, writes each scan's outputs and map update in order and prepares ratf's per-scan structures; with more, N - 1 read, one writes and N - 1 run the TPRF/ROR searches; results do not depend on it")->check (CLI::Range (1, 256))->capture_default_str ();
   app.add_flag ("-q,--quiet", quiet, "No progress bar and no summary");
   CLI11_PARSE (app, argc, argv);
   f.ratf_voxel = cfg.octree_resolution;  // ratf confirms voxels of the map's grid
