@@ -22,6 +22,10 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io search kdtree filters)
 find_package(octomap 1.9 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# The PCD reader's binary_compressed blocks. Debian's liblzf-dev ships this config and its
+# liblzf::liblzf target; PCL's own copy of the algorithm lives in pcl_io, which would bring VTK,
+# OpenNI and boost into the start-up of every program (about 60 ms of dynamic loading).
+find_package(liblzf 3 CONFIG REQUIRED)
 
 # PCL's config exports plain -D/-I flags; keep them off our own warning set.
 add_compile_options(-Wall -Wextra)
@@ -52,9 +56,10 @@ target_include_directories(arcfilter PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(arcfilter SYSTEM PUBLIC ${PCL_INCLUDE_DIRS} ${OCTOMAP_INCLUDE_DIRS})
 target_compile_definitions(arcfilter PUBLIC ${PCL_DEFINITIONS})
+# No pcl_io: the library reads and writes PCD itself. Tests and tools that use pcl::io link it.
 target_link_libraries(arcfilter PUBLIC
-  pcl_common pcl_io pcl_search pcl_kdtree pcl_filters FLANN::FLANN octomap octomath Eigen3::Eigen)
-target_link_libraries(arcfilter PRIVATE nlohmann_json::nlohmann_json)
+  pcl_common pcl_search pcl_kdtree pcl_filters FLANN::FLANN octomap octomath Eigen3::Eigen)
+target_link_libraries(arcfilter PRIVATE nlohmann_json::nlohmann_json liblzf::liblzf)
 target_compile_features(arcfilter PUBLIC cxx_std_17)
 set_target_properties(arcfilter PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR} EXPORT_NAME arcfilter)

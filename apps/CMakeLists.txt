@@ -25,4 +25,5 @@ endif()
 arcfilter_add_app(pcd_evaluate pcd_evaluate.cpp)
 
 arcfilter_add_app(pcd_inject_arcs pcd_inject_arcs.cpp)
-target_link_libraries(pcd_inject_arcs PRIVATE arcfilter::simulation)
+# It reads its input clouds with pcl::io (any PCD PCL reads).
+target_link_libraries(pcd_inject_arcs PRIVATE arcfilter::simulation pcl_io)

@@ -3,7 +3,8 @@ find_package(benchmark REQUIRED)
 get_filename_component(ARCFILTER_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
 
 add_executable(bench_filters bench_filters.cpp)
-target_link_libraries(bench_filters PRIVATE arcfilter::arcfilter benchmark::benchmark)
+# It loads the shared data frames with pcl::io.
+target_link_libraries(bench_filters PRIVATE arcfilter::arcfilter pcl_io benchmark::benchmark)
 target_compile_definitions(bench_filters PRIVATE ARCFILTER_SHARED_DATA_DIR="${ARCFILTER_SHARED_DATA_DIR}")
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_simulate.cpp AND TARGET arcfilter::simulation)

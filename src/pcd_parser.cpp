@@ -10,7 +10,9 @@
 #include <stdexcept>
 #include <vector>
 
-#include <pcl/io/lzf.h>
+// liblzf, not pcl_io: the same algorithm, without pulling pcl_io (and VTK, OpenNI, boost...)
+// into every program's start-up. Debian puts lzf.h in its own directory (liblzf_INCLUDE_DIRS).
+#include <lzf.h>
 
 namespace arcfilter
 {
@@ -290,7 +292,7 @@ namespace arcfilter
       std::vector<std::uint8_t> soa (total);
       if (total > 0)
       {
-        const unsigned got = pcl::lzfDecompress (bytes.data () + pos + 8, csize, soa.data (), static_cast<unsigned> (total));
+        const unsigned got = lzf_decompress (bytes.data () + pos + 8, csize, soa.data (), static_cast<unsigned> (total));
         if (got != total)
           fail ("corrupt compressed block");
       }

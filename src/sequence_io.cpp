@@ -15,7 +15,6 @@
 #include <sstream>
 #include <unistd.h>
 
-#include <pcl/io/pcd_io.h>
 #include <iterator>
 
 namespace fs = std::filesystem;

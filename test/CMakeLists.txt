@@ -6,7 +6,8 @@ get_filename_component(ARCFILTER_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../share
 
 function(arcfilter_add_test name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE arcfilter::arcfilter GTest::gtest GTest::gtest_main)
+  # The suites check our PCD reader and writer against pcl::io, so they link pcl_io themselves.
+  target_link_libraries(${name} PRIVATE arcfilter::arcfilter pcl_io GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     ARCFILTER_SHARED_DATA_DIR="${ARCFILTER_SHARED_DATA_DIR}"
     ARCFILTER_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"

@@ -5,9 +5,11 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <thread>
 #include <fstream>
 #include <limits>
+#include <random>
 
 #include <pcl/io/pcd_io.h>
 
@@ -194,6 +196,59 @@ TEST (SequenceReader, BadFilesGiveOneLineErrors)
   corrupt[corrupt.find ("DATA binary_compressed\n") + 23 + 8] = static_cast<char> (0xff);
   writeText (d.path / "ccorrupt.pcd", corrupt);
   EXPECT_NE (errorOf (d.path / "ccorrupt.pcd"), "");
+}
+
+// The reader decompresses with liblzf, PCL's writer compresses with its own copy of LZF: a large
+// cloud with long repeats (back-references of every length) must read back exactly as pcl::io
+// reads it, and a damaged block must give an error, never a crash or a short cloud.
+TEST (SequenceReader, BinaryCompressedFromPclReadsAsPclReadsIt)
+{
+  TempDir d;
+  pcl::PointCloud<arcfilter::PointXYZIL> c;
+  std::mt19937 rng (3);
+  std::uniform_real_distribution<float> u (-50.f, 50.f);
+  for (int i = 0; i < 30000; ++i)
+  {
+    // Runs of a repeated grid, broken by random points: both literals and back-references.
+    const bool random = i % 97 < 13;
+    c.push_back (arcfilter::PointXYZIL (random ? u (rng) : 0.25f * (i % 40), random ? u (rng) : 0.5f * (i / 40 % 30),
+                                        random ? u (rng) : 1.f, static_cast<float> (i % 7), static_cast<std::uint32_t> (i % 97 == 5)));
+  }
+  c.width = static_cast<std::uint32_t> (c.size ());
+  c.height = 1;
+  c.sensor_origin_ = Eigen::Vector4f (1.f, 2.f, 3.f, 0.f);
+  const fs::path file = d.path / "big.pcd";
+  ASSERT_EQ (pcl::io::savePCDFileBinaryCompressed (file.string (), c), 0);
+
+  pcl::PointCloud<arcfilter::PointXYZIL> ref;
+  ASSERT_EQ (pcl::io::loadPCDFile (file.string (), ref), 0);
+  Scan sc;
+  SequenceReader::readFile (file, sc);
+  ASSERT_EQ (sc.points->size (), ref.size ());
+  for (std::size_t i = 0; i < ref.size (); ++i)
+  {
+    const auto &a = (*sc.points)[i], &b = ref[i];
+    ASSERT_TRUE (a.x == b.x && a.y == b.y && a.z == b.z && a.intensity == b.intensity && a.label == b.label) << i;
+  }
+  EXPECT_EQ (sc.blob->data.size (), static_cast<std::size_t> (sc.blob->point_step) * ref.size ());
+
+  std::ifstream in (file, std::ios::binary);
+  const std::string bytes ((std::istreambuf_iterator<char> (in)), std::istreambuf_iterator<char> ());
+  const std::size_t block = bytes.find ("DATA binary_compressed\n") + 23;
+  std::uint32_t csize = 0;
+  std::memcpy (&csize, bytes.data () + block, 4);
+  ASSERT_GT (csize, 100u);
+  // Every byte of the block 0xff: back-references before the start of the output.
+  std::string ff = bytes;
+  std::fill (ff.begin () + static_cast<std::ptrdiff_t> (block + 8), ff.begin () + static_cast<std::ptrdiff_t> (block + 8 + csize), '\xff');
+  writeText (d.path / "ff.pcd", ff);
+  EXPECT_NE (errorOf (d.path / "ff.pcd").find ("corrupt compressed block"), std::string::npos);
+  // The block cut short, with its size field saying so: fewer bytes than the header needs.
+  std::string cut = bytes.substr (0, block + 8 + csize / 2);
+  const std::uint32_t half = csize / 2;
+  std::memcpy (&cut[block], &half, 4);
+  writeText (d.path / "cut.pcd", cut);
+  EXPECT_NE (errorOf (d.path / "cut.pcd").find ("corrupt compressed block"), std::string::npos);
 }
 
 TEST (SequenceReader, PosesOverrideAndCountMismatch)

@@ -3,7 +3,6 @@
 #include <arcfilter/simulation/simulator.h>
 #include <arcfilter/pcd_sequence_writer.h>
 
-#include <pcl/io/pcd_io.h>
 
 #include <algorithm>
 #include <cmath>
