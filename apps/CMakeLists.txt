@@ -12,15 +12,17 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/pcd_simulate.cpp)
   target_link_libraries(pcd_simulate PRIVATE arcfilter::simulation)
 endif()
 
-arcfilter_add_app(pcd_filter pcd_filter.cpp)
-if(TARGET arcfilter_render)
-  target_link_libraries(pcd_filter PRIVATE arcfilter::render)
-  target_compile_definitions(pcd_filter PRIVATE ARCFILTER_HAS_RENDER)
-endif()
-
 if(TARGET arcfilter_render AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/pcd_snapshot.cpp)
   arcfilter_add_app(pcd_snapshot pcd_snapshot.cpp)
   target_link_libraries(pcd_snapshot PRIVATE arcfilter::render)
+endif()
+
+# pcd_filter --snapshot runs pcd_snapshot from its own directory instead of linking VTK, whose
+# libraries would otherwise be loaded at every start (measured: 50 ms against 9 ms without them).
+arcfilter_add_app(pcd_filter pcd_filter.cpp)
+if(TARGET pcd_snapshot)
+  target_compile_definitions(pcd_filter PRIVATE ARCFILTER_HAS_SNAPSHOT)
+  add_dependencies(pcd_filter pcd_snapshot)
 endif()
 arcfilter_add_app(pcd_evaluate pcd_evaluate.cpp)
 

@@ -13,14 +13,16 @@
 #include <csignal>
 #include <cstdio>
 #include <iostream>
+#include <spawn.h>
+#include <sys/wait.h>
 
 #include <CLI/CLI.hpp>
 #include <pcl/console/print.h>
 
 #include "progress.h"
 
-#ifdef ARCFILTER_HAS_RENDER
-#include <arcfilter/render/snapshot.h>
+#ifdef ARCFILTER_HAS_SNAPSHOT
+extern char **environ;
 #endif
 
 namespace
@@ -34,6 +36,50 @@ namespace
     g_signal = sig;
     g_stop.store (true);
   }
+
+#ifdef ARCFILTER_HAS_SNAPSHOT
+  /** pcd_snapshot in this executable's directory, where the build tree and an install both put it.
+    * --snapshot runs it rather than linking the renderer: VTK's libraries cost every run about
+    * 40 ms of dynamic loading at start-up, with or without --snapshot. */
+  std::string
+  snapshotExecutable ()
+  {
+    std::error_code ec;
+    const std::filesystem::path self = std::filesystem::read_symlink ("/proc/self/exe", ec);
+    if (ec)
+      throw std::runtime_error ("--snapshot: cannot find pcd_filter's directory (/proc/self/exe: " + ec.message () + ")");
+    const std::filesystem::path exe = self.parent_path () / "pcd_snapshot";
+    if (!std::filesystem::is_regular_file (exe, ec) || ::access (exe.c_str (), X_OK) != 0)
+      throw std::runtime_error ("--snapshot needs pcd_snapshot beside pcd_filter: " + exe.string () +
+                                " is missing or not executable");
+    return exe.string ();
+  }
+
+  /** Run \a exe with \a args, no shell between (any byte in a path is safe), and wait for it. */
+  void
+  runTool (const std::string &exe, const std::vector<std::string> &args)
+  {
+    std::vector<char *> argv{const_cast<char *> (exe.c_str ())};
+    for (const auto &a : args)
+      argv.push_back (const_cast<char *> (a.c_str ()));
+    argv.push_back (nullptr);
+    std::fflush (nullptr);  // what we printed so far comes before what the tool prints
+    pid_t pid = 0;
+    const int err = ::posix_spawn (&pid, exe.c_str (), nullptr, nullptr, argv.data (), environ);
+    if (err != 0)
+      throw std::runtime_error (exe + ": cannot run: " + std::strerror (err));
+    int status = 0;
+    while (::waitpid (pid, &status, 0) < 0)
+      if (errno != EINTR)
+        throw std::runtime_error (exe + ": cannot wait for it: " + std::strerror (errno));
+    if (WIFEXITED (status) && WEXITSTATUS (status) == 0)
+      return;
+    // Its own one-line error, if it printed one, is already on stderr.
+    throw std::runtime_error ("--snapshot: pcd_snapshot " +
+                              (WIFEXITED (status) ? "failed (exit status " + std::to_string (WEXITSTATUS (status)) + ")"
+                                                  : "was killed by signal " + std::to_string (WTERMSIG (status))));
+  }
+#endif
 }
 
 int
@@ -103,7 +149,7 @@ main (int argc, char **argv)
   app.add_option ("--map-every", cfg.map_every, "Also write the map every N scans (0: only at the end)")->capture_default_str ();
   app.add_option ("--metrics", metrics_path, "Write counts and timings here as JSON");
   app.add_option ("--timing-csv", timing_csv, "Write one CSV row per scan: points, kept, resident memory (KiB) and the Table IV stage times (ms)");
-#ifdef ARCFILTER_HAS_RENDER
+#ifdef ARCFILTER_HAS_SNAPSHOT
   app.add_option ("--snapshot", snapshot_path,
                   "At the end, render the before/after of the run to this PNG (needs --output-dir or --map)");
 #endif
@@ -139,7 +185,7 @@ main (int argc, char **argv)
 
   const char *me = "pcd_filter";
   arcfilter::RunMetrics metrics;
-  std::vector<arcfilter::Pose> reader_poses;
+  std::string snapshot_exe;
   arcfilter_apps::Progress bar (!quiet);
   int rc = 0;
   try
@@ -159,6 +205,10 @@ main (int argc, char **argv)
     }
     if (!snapshot_path.empty () && cfg.output_dir.empty () && cfg.map_path.empty ())
       throw std::runtime_error ("--snapshot needs --output-dir or --map to show the result");
+#ifdef ARCFILTER_HAS_SNAPSHOT
+    if (!snapshot_path.empty ())
+      snapshot_exe = snapshotExecutable ();
+#endif
     arcfilter::SequenceReader reader (arcfilter::SequenceReader::listInputs (inputs), scan_rate);
     if (!poses_file.empty ())
     {
@@ -168,7 +218,6 @@ main (int argc, char **argv)
       if (poses.size () != reader.size ())
         throw std::runtime_error (poses_file + ": " + std::to_string (poses.size ()) + " poses for " +
                                   std::to_string (reader.size ()) + " scans");
-      reader_poses = poses;
       reader.setPoses (std::move (poses));
     }
     cfg.world_frame = frame == "world";
@@ -219,17 +268,23 @@ main (int argc, char **argv)
     }
     if (!metrics_path.empty ())
       arcfilter::writeTextFileAtomic (metrics_path, metrics.toJson ());
-#ifdef ARCFILTER_HAS_RENDER
+#ifdef ARCFILTER_HAS_SNAPSHOT
     if (!snapshot_path.empty () && !metrics.interrupted)
     {
-      arcfilter::render::SnapshotOptions opt;
-      opt.world_frame = cfg.world_frame;
-      opt.poses = reader_poses;
-      opt.before_label = "raw";
-      opt.after_label = "filtered (" + cfg.filter.type + ")";
-      opt.title = "pcd_filter --filter " + cfg.filter.type;
-      arcfilter::render::renderBeforeAfter (inputs, {cfg.output_dir.empty () ? cfg.map_path : cfg.output_dir},
-                                            snapshot_path, opt);
+      // "--opt=value" and "--" keep values and inputs that start with '-' from being read as options.
+      std::vector<std::string> args{"-q", "--frame=" + frame, "--before-label=raw",
+                                    "--after-label=filtered (" + cfg.filter.type + ")",
+                                    "--title=pcd_filter --filter " + cfg.filter.type,
+                                    "--output=" + snapshot_path,
+                                    "--after=" + (cfg.output_dir.empty () ? cfg.map_path : cfg.output_dir)};
+      if (!poses_file.empty ())
+      {
+        args.push_back ("--poses=" + poses_file);
+        args.push_back ("--poses-format=" + poses_format);
+      }
+      args.push_back ("--");
+      args.insert (args.end (), inputs.begin (), inputs.end ());
+      runTool (snapshot_exe, args);
     }
 #endif
   }

@@ -16,7 +16,7 @@ main (int argc, char **argv)
   using namespace arcfilter::render;
   SnapshotOptions o;
   std::vector<std::string> inputs;
-  std::string output, color = "auto", view = "iso", frame = "sensor", poses_file, poses_format = "auto";
+  std::string output, after, color = "auto", view = "iso", frame = "sensor", poses_file, poses_format = "auto";
   bool verbose = false, quiet = false, no_legend = false;
 
   CLI::App app{"Render PCD scans, PCD sequences and OctoMaps off screen to PNG, for inspection.\n"
@@ -29,8 +29,12 @@ main (int argc, char **argv)
                "Exit status: 0 written, 1 error.",
                "pcd_snapshot"};
   app.set_version_flag ("--version", std::string ("pcd_snapshot (arcfilter) ") + ARCFILTER_VERSION);
-  app.add_option ("inputs", inputs, "INPUT [INPUT2]: raw (before) and, optionally, filtered (after)")
-    ->required ()->expected (1, 2);
+  app.add_option ("inputs", inputs, "INPUT [INPUT2]: raw (before) and, optionally, filtered (after); "
+                  "with --after, every INPUT is part of the raw panel")
+    ->required ()->expected (1, -1);
+  // pcd_filter --snapshot passes its own inputs, which may be many files, and its output here.
+  app.add_option ("--after", after, "Filtered (after) panel; every INPUT then belongs to the raw (before) "
+                  "panel, as pcd_filter's inputs do");
   app.add_option ("-o,--output", output, "PNG file to write")->required ();
   app.add_option ("--width", o.width, "Image width, pixels")->check (CLI::Range (16, 16384))->capture_default_str ();
   app.add_option ("--height", o.height, "Image height, pixels")->check (CLI::Range (16, 16384))->capture_default_str ();
@@ -59,6 +63,8 @@ main (int argc, char **argv)
   app.add_flag ("-v,--verbose", verbose, "Report Xvfb start/stop and warnings on stderr");
   app.add_flag ("-q,--quiet", quiet, "Print nothing on success");
   CLI11_PARSE (app, argc, argv);
+  if (after.empty () && inputs.size () > 2)
+    return app.exit (CLI::ValidationError ("inputs", "at most two (INPUT INPUT2) without --after"));
 
   o.color = parseColorMode (color);
   o.view = parseViewPreset (view);
@@ -75,7 +81,8 @@ main (int argc, char **argv)
       o.poses = arcfilter::readPoseFile (poses_file, poses_format == "kitti" ? arcfilter::PoseFormat::Kitti
                                                      : poses_format == "tum" ? arcfilter::PoseFormat::Tum
                                                                              : arcfilter::PoseFormat::Auto);
-    const SnapshotResult r = inputs.size () == 2
+    const SnapshotResult r = !after.empty () ? renderBeforeAfter (inputs, {after}, output, o)
+                             : inputs.size () == 2
                                ? renderBeforeAfter ({inputs[0]}, {inputs[1]}, output, o)
                                : renderSnapshot ({inputs[0]}, output, o);
     if (!quiet)

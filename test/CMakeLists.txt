@@ -58,11 +58,12 @@ add_test(NAME readme.example_matches_source
           -DSOURCE=${PROJECT_SOURCE_DIR}/examples/pipeline.cpp
           -P ${CMAKE_CURRENT_SOURCE_DIR}/readme_example_check.cmake)
 
-if(TARGET arcfilter_render AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_snapshot.cpp)
+if(TARGET pcd_snapshot AND TARGET pcd_filter AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_snapshot.cpp)
   arcfilter_add_test(test_snapshot test_snapshot.cpp)
   target_link_libraries(test_snapshot PRIVATE arcfilter::render)
   target_compile_definitions(test_snapshot PRIVATE
-    PCD_SNAPSHOT_EXE="$<TARGET_FILE:pcd_snapshot>")
+    PCD_SNAPSHOT_EXE="$<TARGET_FILE:pcd_snapshot>" PCD_FILTER_EXE="$<TARGET_FILE:pcd_filter>")
+  add_dependencies(test_snapshot pcd_filter pcd_snapshot)
 endif()
 
 # Fuzz targets: replay the seed corpus and past crashes in every normal build.

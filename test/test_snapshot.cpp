@@ -251,12 +251,12 @@ namespace
 
       /** Run pcd_snapshot with DISPLAY unset; \a env_prefix goes before the binary (env ...). */
       static RunResult
-      snapshot (const std::string &args, const std::string &env_prefix = "")
+      snapshot (const std::string &args, const std::string &env_prefix = "", const std::string &exe = PCD_SNAPSHOT_EXE)
       {
         static int counter = 0;
         const fs::path out = dir_ / ("stdout" + std::to_string (counter) + ".txt");
         const fs::path err = dir_ / ("stderr" + std::to_string (counter++) + ".txt");
-        const std::string cmd = "env -u DISPLAY " + env_prefix + " " + quote (PCD_SNAPSHOT_EXE) + " " + args +
+        const std::string cmd = "env -u DISPLAY " + env_prefix + " " + quote (exe) + " " + args +
                                 " >" + quote (out.string ()) + " 2>" + quote (err.string ());
         RunResult r;
         const int status = std::system (cmd.c_str ());
@@ -264,6 +264,13 @@ namespace
         r.out = slurp (out);
         r.err = slurp (err);
         return r;
+      }
+
+      /** Run pcd_filter with DISPLAY unset; \a exe replaces the built one (a copy elsewhere). */
+      static RunResult
+      filter (const std::string &args, const std::string &exe = PCD_FILTER_EXE)
+      {
+        return snapshot (args, "", exe);
       }
 
       static std::string p (const std::string &rel) { return quote ((dir_ / rel).string ()); }
@@ -469,6 +476,58 @@ TEST_F (SnapshotTest, RenderBeforeAfterApiHandlesXvfbItself)
   EXPECT_GT (redPixels (img, 0, 300), 100u);
   EXPECT_EQ (redPixels (img, 300, 600), 0u);
   EXPECT_THROW (arcfilter::render::renderSnapshot ({(dir_ / "missing").string ()}, png, o), arcfilter::InputError);
+}
+
+// ---- pcd_filter --snapshot: runs pcd_snapshot from its own directory, so it links no VTK
+
+TEST_F (SnapshotTest, PcdFilterSnapshotRunsPcdSnapshotBesideIt)
+{
+  // Several input files (the raw panel is all of them) and paths with spaces.
+  fs::create_directories (dir_ / "pcd filter out");
+  const std::string args = p ("raw/scan0.pcd") + " " + p ("raw/scan1.pcd") + " " + p ("raw/scan2.pcd") +
+                           " --filter none --output-dir " + p ("pcd filter out/scans") +
+                           " --snapshot " + p ("pcd filter out/before after.png");
+  const RunResult r = filter (args + " -q");
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_EQ (r.out, "");
+  EXPECT_EQ (r.err, "");
+  const Image img = readPng (dir_ / "pcd filter out" / "before after.png");
+  EXPECT_EQ (img.w, 1600);
+  EXPECT_EQ (img.h, 900);
+  // --filter none keeps the arcs: red on both sides.
+  EXPECT_GT (redPixels (img, 0, 800), 100u);
+  EXPECT_GT (redPixels (img, 800, 1600), 100u);
+  const RunResult loud = filter (args);
+  ASSERT_EQ (loud.rc, 0) << loud.err;
+  EXPECT_NE (loud.out.find ("snapshot: " + (dir_ / "pcd filter out" / "before after.png").string ()), std::string::npos);
+  EXPECT_EQ (loud.out.find ("pcd_snapshot"), std::string::npos) << "pcd_snapshot runs quiet";
+
+  // Its failure is pcd_filter's, with pcd_snapshot's own reason.
+  const RunResult bad = filter (p ("raw") + " --filter none --output-dir " + p ("pcd filter out/scans") +
+                                " --snapshot " + p ("pcd filter out/e.jpg") + " -q");
+  EXPECT_EQ (bad.rc, 1);
+  EXPECT_NE (bad.err.find ("pcd_snapshot: error: "), std::string::npos) << bad.err;
+  EXPECT_NE (bad.err.find ("must be a .png file"), std::string::npos) << bad.err;
+  EXPECT_NE (bad.err.find ("pcd_filter: error: --snapshot: pcd_snapshot failed (exit status 1)"), std::string::npos) << bad.err;
+}
+
+TEST_F (SnapshotTest, PcdFilterSnapshotWithoutPcdSnapshotFailsBeforeFiltering)
+{
+  // A copy, not a link: pcd_filter looks beside /proc/self/exe, which resolves links.
+  const fs::path bin = dir_ / "lonely bin";
+  fs::create_directories (bin);
+  fs::copy_file (PCD_FILTER_EXE, bin / "pcd_filter", fs::copy_options::overwrite_existing);
+  const RunResult r = filter (p ("raw") + " --output-dir " + p ("lonely out") + " --snapshot " + p ("lonely.png"),
+                              (bin / "pcd_filter").string ());
+  EXPECT_EQ (r.rc, 1);
+  EXPECT_EQ (lines (r.err), 1u) << r.err;
+  EXPECT_NE (r.err.find ("pcd_filter: error: --snapshot needs pcd_snapshot beside pcd_filter: " +
+                         (bin / "pcd_snapshot").string () + " is missing or not executable"), std::string::npos) << r.err;
+  EXPECT_FALSE (fs::exists (dir_ / "lonely out" / "scan0.pcd")) << "nothing filtered";
+  EXPECT_FALSE (fs::exists (dir_ / "lonely.png"));
+  // Without --snapshot the copy needs nothing beside it.
+  const RunResult plain = filter (p ("raw") + " --filter none -q", (bin / "pcd_filter").string ());
+  EXPECT_EQ (plain.rc, 0) << plain.err;
 }
 
 TEST_F (SnapshotTest, XvfbGuardStartsAndStops)
