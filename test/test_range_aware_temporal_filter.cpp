@@ -113,6 +113,40 @@ TEST (RangeAwareTemporalFilter, R3ConfirmsAfterThePersistenceSpanR2KeepsAfterwar
     EXPECT_TRUE (step (g, one).empty ());
 }
 
+TEST (RangeAwareTemporalFilter, R3ConfirmsAcrossAVoxelFaceWithinTheSamplingStep)
+{
+  // A lone static return at 20 m (R(20 m) = 3 * 20 m * 0.2 deg = 0.21 m) that wanders across a
+  // voxel face: 0.05 m before it at scan 0, 0.05 m past it at scan 5 (P = 5). Its own voxel was
+  // never seen before, but the neighbour's first observation is P scans old and 0.05 m away:
+  // kept (Confirmed). A return 0.5 m past the face (beyond R) is not; nor is a particle that
+  // lives 4 scans (< P) crossing the face; nor anything with R3 off.
+  const pcl::PointXYZ base = polar (20.0, 45.0, 3.0);
+  const float x0 = std::floor (base.x) + 1.f;  // a voxel face at 1 m
+  auto at = [&] (float x) { Cloud c; c.push_back (pcl::PointXYZ (x, base.y, base.z)); return c; };
+  const Cloud empty_scan;
+  for (float past : {0.05f, 0.5f})
+    for (bool on : {true, false})
+    {
+      Filter f;
+      f.setConfirmation (on);
+      EXPECT_TRUE (step (f, at (x0 - 0.05f)).empty ());
+      for (int s = 1; s < 5; ++s)
+        step (f, empty_scan);
+      const auto kept = step (f, at (x0 + past));
+      if (on && past < 0.1f)
+      {
+        EXPECT_EQ (kept, (pcl::Indices{0}));
+        EXPECT_EQ (f.getLastReasons ()[0], Filter::Confirmed);
+        EXPECT_EQ (f.confirmedVoxels (), 1u);
+      }
+      else
+        EXPECT_TRUE (kept.empty ()) << "past " << past << " on " << on;
+    }
+  Filter g;
+  for (int s = 0; s < 4; ++s)
+    EXPECT_TRUE (step (g, at (s % 2 ? x0 + 0.05f : x0 - 0.05f)).empty ()) << "scan " << s;
+}
+
 TEST (RangeAwareTemporalFilter, R6ConfirmedStructureSupportsItsNeighbourhood)
 {
   // The wire's voxel is confirmed at scan 5 (as above). Scan 6 holds two lone returns: N in the

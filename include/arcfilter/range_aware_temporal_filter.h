@@ -37,7 +37,14 @@ namespace arcfilter
     *     (paper: mean 0.26 s, 1-4 scans at 10 Hz), i.e. over more than one M = 2 batch. The
     *     observation that confirms is kept. A pending voxel not observed for tau_forget (default
     *     5 s) forgets its first observation, so two unrelated arcs far apart in time do not
-    *     confirm it. Once confirmed, a voxel stays confirmed (hysteresis: confirmation needs two
+    *     confirm it. The two observations may lie in neighbouring voxels when the return is
+    *     within R(rho) (R1's radius, the sampling step along a ring) of the older voxel's box: a
+    *     static return wanders by that much from scan to scan as the sensor moves, and a voxel
+    *     face through a wire or an edge split its observations so that neither voxel confirmed
+    *     (env 2: 6 of 8 lost real voxels). No arc confirms itself this way either (it lives fewer
+    *     than P scans). Measured: env 2 FP 8 -> 6, env 3 3 -> 2 at 50 m; KITTI lost 72 -> 68
+    *     voxels but arcs kept 20 -> 24 (particles beside real returns seen P scans before).
+    *     Once confirmed, a voxel stays confirmed (hysteresis: confirmation needs two
     *     separated observations, nothing but free-space evidence, R4, revokes it).
     *  R4 free-space evidence (setFreeSpace). Each past scan of the last W (default 10) is kept as
     *     a spherical range image in its own sensor frame (ring = elevation bin of width dE, column

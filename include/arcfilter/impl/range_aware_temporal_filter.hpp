@@ -474,9 +474,32 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     return found >= k_;
   };
 
+  // Whether a voxel of the 27 around pw within box distance sqrt(D2) of it satisfies pred.
+  auto voxelNear = [&] (const Eigen::Vector3f &pw, double D2, auto pred) -> bool {
+    const auto vi = voxelOf (pw);
+    auto gap = [&] (float v, std::int64_t i) {
+      const double lo = static_cast<double> (i) * voxel_, hi = lo + voxel_;
+      return v < lo ? lo - v : (v > hi ? v - hi : 0.0);
+    };
+    for (std::int64_t dx = -1; dx <= 1; ++dx)
+      for (std::int64_t dy = -1; dy <= 1; ++dy)
+        for (std::int64_t dz = -1; dz <= 1; ++dz)
+        {
+          const double gx = gap (pw.x (), vi[0] + dx), gy = gap (pw.y (), vi[1] + dy), gz = gap (pw.z (), vi[2] + dz);
+          if (gx * gx + gy * gy + gz * gz > D2)
+            continue;
+          const Voxel *v = findVoxel (detail::ratfPack (vi[0] + dx, vi[1] + dy, vi[2] + dz));
+          if (v && pred (*v))
+            return true;
+        }
+    return false;
+  };
+
   // Decisions.
   const std::uint32_t P = persistenceScans ();
   const std::uint32_t forget = static_cast<std::uint32_t> (std::ceil (tau_forget_ * sensor_.scan_rate));
+  // R3 across voxel faces: a pending voxel whose first observation is P scans old and not forgotten.
+  auto pendingOld = [&] (const Voxel &v) { return v.seen && v.last + forget >= scan_ && scan_ >= v.first + P; };
   // Each lookup's slot is fetched a few points ahead: the probe's cache miss was a quarter of the
   // decisions' time.
   const pcl::Indices &todo = *indices_;
@@ -525,25 +548,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       else if (map_support_)
       {
         // R6: a confirmed voxel within r_v of the point (box distance; the 27 voxels around it).
-        const double D2 = voxel_ * voxel_;
-        const auto vi = voxelOf (pw);
-        const std::int64_t ix = vi[0], iy = vi[1], iz = vi[2];
-        auto gap = [&] (float v, std::int64_t i) {
-          const double lo = static_cast<double> (i) * voxel_, hi = lo + voxel_;
-          return v < lo ? lo - v : (v > hi ? v - hi : 0.0);
-        };
-        bool near = false;
-        for (std::int64_t dx = -1; dx <= 1 && !near; ++dx)
-          for (std::int64_t dy = -1; dy <= 1 && !near; ++dy)
-            for (std::int64_t dz = -1; dz <= 1 && !near; ++dz)
-            {
-              const double gx = gap (pw.x (), ix + dx), gy = gap (pw.y (), iy + dy), gz = gap (pw.z (), iz + dz);
-              if (gx * gx + gy * gy + gz * gz > D2)
-                continue;
-              const Voxel *v = findVoxel (detail::ratfPack (ix + dx, iy + dy, iz + dz));
-              near = v && v->confirmed;
-            }
-        if (near)
+        if (voxelNear (pw, voxel_ * voxel_, [] (const Voxel &v) { return v.confirmed; }))
           reason = Adjacent;
       }
       // R8 after R6: both keep, and R6 costs 27 lookups where R8 searches kappa rho dE.
@@ -552,6 +557,14 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         reason = AcrossRings;
         if (free_space_ && freeSpaceSays (pw, 2, false))  // in-scan support, vetoed as R1's is
           reason = Vetoed;
+      }
+      // R3 across voxel faces, last: it costs 27 lookups, and only returns no other rule keeps
+      // need it. The box distance is R(rho), the sampling step a static return wanders by.
+      if (reason == Unsupported && confirmation_)
+      {
+        const double tol = supportRadius ((pw - origin).norm ());
+        if (voxelNear (pw, tol * tol, pendingOld))
+          reason = Confirmed;
       }
       if (reason == Unsupported && support == 2)
         reason = Weak;  // diagnostics: R1 alone would have kept it
