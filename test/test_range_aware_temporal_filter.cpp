@@ -149,15 +149,20 @@ TEST (RangeAwareTemporalFilter, R3ConfirmsAcrossAVoxelFaceWithinTheSamplingStep)
 
 TEST (RangeAwareTemporalFilter, R6ConfirmedStructureSupportsItsNeighbourhood)
 {
-  // The wire's voxel is confirmed at scan 5 (as above). Scan 6 holds two lone returns: N in the
-  // next voxel along x, 0.5 m from the confirmed voxel's face, and F 2.5 m beyond it. N extends
-  // known structure and is kept (R6); F floats in free air and is removed.
-  const pcl::PointXYZ wire = polar (20.0, 45.0, 3.0);
-  const float x0 = std::floor (wire.x);  // the confirmed voxel spans [x0, x0 + 1) at 1 m
+  // The wire's voxel is confirmed at scan 5 (as above). Scan 6 holds three lone returns: N in the
+  // next voxel along x, 0.9 m from the wire's return; C 1.4 m from the return but 0.55 m from the
+  // confirmed voxel's cell (an arc beside a conductor); F 2.5 m beyond the return. N extends known
+  // structure and is kept (R6); C and F float in free air and are removed.
+  const pcl::PointXYZ wire = polar (20.0, 45.0, 3.0);  // x = 14.14: the voxel spans [14, 15) at 1 m
+  const float x0 = std::floor (wire.x);
+  ASSERT_LT (wire.x - x0, 0.5f);
   Cloud one, empty_scan, later;
   one.push_back (wire);
-  later.push_back (pcl::PointXYZ (x0 + 1.5f, wire.y, wire.z));  // N: 0.5 m from the box
-  later.push_back (pcl::PointXYZ (x0 + 3.5f, wire.y, wire.z));  // F: 2.5 m from it
+  later.push_back (pcl::PointXYZ (wire.x + 0.9f, wire.y, wire.z));         // N
+  later.push_back (pcl::PointXYZ (wire.x, wire.y + 1.4f, wire.z));         // C
+  later.push_back (pcl::PointXYZ (wire.x + 2.5f, wire.y, wire.z));         // F
+  ASSERT_NE (std::floor (later[0].x), x0);
+  ASSERT_LT (std::ceil (wire.y) - wire.y, 0.9f);                           // C's cell is the next along y
   for (bool on : {true, false})
   {
     Filter f;
@@ -173,6 +178,7 @@ TEST (RangeAwareTemporalFilter, R6ConfirmedStructureSupportsItsNeighbourhood)
       EXPECT_EQ (kept, (pcl::Indices{0}));
       EXPECT_EQ (f.getLastReasons ()[0], Filter::Adjacent);
       EXPECT_EQ (f.getLastReasons ()[1], Filter::Unsupported);
+      EXPECT_EQ (f.getLastReasons ()[2], Filter::Unsupported);
     }
     else
       EXPECT_TRUE (kept.empty ());

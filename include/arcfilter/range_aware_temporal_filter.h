@@ -38,7 +38,8 @@ namespace arcfilter
     *     observation that confirms is kept. A pending voxel not observed for tau_forget (default
     *     5 s) forgets its first observation, so two unrelated arcs far apart in time do not
     *     confirm it. The two observations may lie in neighbouring voxels when the return is
-    *     within R(rho) (R1's radius, the sampling step along a ring) of the older voxel's box: a
+    *     within R(rho) (R1's radius, the sampling step along a ring) of the returns observed in the
+    *     older voxel (their bounding box): a
     *     static return wanders by that much from scan to scan as the sensor moves, and a voxel
     *     face through a wire or an edge split its observations so that neither voxel confirmed
     *     (env 2: 6 of 8 lost real voxels). No arc confirms itself this way either (it lives fewer
@@ -66,9 +67,13 @@ namespace arcfilter
     *
     *  R6 map support (setMapSupport). Real structure is continuous at the map's scale; an arc
     *     particle floats in free air (nearest neighbour 3.13 m in the paper). A return that has no
-    *     in-scan support but lies within one voxel size r_v of a confirmed voxel (distance from the
-    *     point to the voxel's box) extends known structure and is kept. Only confirmed voxels
-    *     count, so an arc's own earlier returns never support it. This is what keeps the single
+    *     in-scan support but lies within one voxel size r_v of a confirmed voxel's structure
+    *     extends known structure and is kept. The distance is to the bounding box of the returns
+    *     observed in that voxel, not to the voxel's cell: the cell is bookkeeping, and
+    *     measured from it a return up to 1.7 m from a conductor counted as "next to" it (the arcs
+    *     the simulated env 2 kept, 5 of 6, were born 0.9-1.7 m beside a conductor whose cell lay
+    *     within 1 m). Only confirmed voxels count, so an arc's own earlier returns never support
+    *     it. This is what keeps the single
     *     hits on conductors, lattice members and the edges of the sensor's field of view, which
     *     a spinning lidar samples once per pass: measured on the simulated flights it cut the
     *     real voxels lost by 3-5x (docs/accuracy.md).
@@ -221,6 +226,11 @@ namespace arcfilter
       enum Reason : std::uint8_t { NonFinite = 0, Supported, Persistent, Confirmed, Vetoed, Revoked, Unsupported, BeyondReach, Adjacent, Weak,
                                    AcrossRings };
       const std::vector<std::uint8_t> &getLastReasons () const { return reasons_; }
+      /** \brief Whether a point with this reason is kept. */
+      static bool keeps (std::uint8_t r)
+      {
+        return r == Supported || r == Persistent || r == Confirmed || r == BeyondReach || r == Adjacent || r == AcrossRings;
+      }
 
       /** \brief R4 counts for world point \a p against the stored past scans. */
       void freeSpaceVotes (const Eigen::Vector3f &p, int &passes, int &hits) const;
@@ -268,6 +278,9 @@ namespace arcfilter
         std::uint32_t first = 0, last = 0;
         bool seen = false;        // first/last are valid
         bool confirmed = false;
+        // Bounding box of the returns observed in the voxel since `first` (R3 across faces and R6
+        // measure from it, not from the cell); valid while seen.
+        float lo[3] = {0.f, 0.f, 0.f}, hi[3] = {0.f, 0.f, 0.f};
       };
       struct Pixel
       {

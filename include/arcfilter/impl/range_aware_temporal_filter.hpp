@@ -499,7 +499,16 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   const std::uint32_t P = persistenceScans ();
   const std::uint32_t forget = static_cast<std::uint32_t> (std::ceil (tau_forget_ * sensor_.scan_rate));
   // R3 across voxel faces: a pending voxel whose first observation is P scans old and not forgotten.
-  auto pendingOld = [&] (const Voxel &v) { return v.seen && v.last + forget >= scan_ && scan_ >= v.first + P; };
+  // Squared distance from p to the box of the returns observed in v.
+  auto boxDistance2 = [] (const Eigen::Vector3f &p, const Voxel &v) {
+    double d2 = 0.0;
+    for (int a = 0; a < 3; ++a)
+    {
+      const double c = p[a], g = c < v.lo[a] ? v.lo[a] - c : (c > v.hi[a] ? c - v.hi[a] : 0.0);
+      d2 += g * g;
+    }
+    return d2;
+  };
   // Each lookup's slot is fetched a few points ahead: the probe's cache miss was a quarter of the
   // decisions' time.
   const pcl::Indices &todo = *indices_;
@@ -547,8 +556,10 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       }
       else if (map_support_)
       {
-        // R6: a confirmed voxel within r_v of the point (box distance; the 27 voxels around it).
-        if (voxelNear (pw, voxel_ * voxel_, [] (const Voxel &v) { return v.confirmed; }))
+        // R6: a confirmed voxel whose kept returns lie within r_v of the point (box distance; the
+        // voxels whose cells are that near, of the 27 around it).
+        const double D2 = voxel_ * voxel_;
+        if (voxelNear (pw, D2, [&] (const Voxel &v) { return v.confirmed && boxDistance2 (pw, v) <= D2; }))
           reason = Adjacent;
       }
       // R8 after R6: both keep, and R6 costs 27 lookups where R8 searches kappa rho dE.
@@ -563,7 +574,11 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       if (reason == Unsupported && confirmation_)
       {
         const double tol = supportRadius ((pw - origin).norm ());
-        if (voxelNear (pw, tol * tol, pendingOld))
+        const double T2 = tol * tol;
+        auto pendingOld = [&] (const Voxel &v) {
+          return v.seen && v.last + forget >= scan_ && scan_ >= v.first + P && boxDistance2 (pw, v) <= T2;
+        };
+        if (voxelNear (pw, T2, pendingOld))
           reason = Confirmed;
       }
       if (reason == Unsupported && support == 2)
@@ -583,12 +598,23 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     if (r == Vetoed || r == Revoked)
       continue;  // free-space evidence: this observation neither starts nor extends persistence
     Voxel &v = voxelAt (keys[index]);
+    const PointT &q = (*input_)[index];
+    const float c[3] = {q.x, q.y, q.z};
     if (!v.seen || (!v.confirmed && v.last + forget < scan_))
+    {
       v.first = scan_;
+      std::copy (c, c + 3, v.lo);  // a forgotten observation leaves the box too
+      std::copy (c, c + 3, v.hi);
+    }
     v.seen = true;
     v.last = scan_;
     if (r == Confirmed)
       v.confirmed = true;
+    for (int a = 0; a < 3; ++a)
+    {
+      v.lo[a] = std::min (v.lo[a], c[a]);
+      v.hi[a] = std::max (v.hi[a], c[a]);
+    }
   }
 
   // Output.
@@ -599,8 +625,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     if (index >= 0 && static_cast<std::size_t> (index) < n && reasons_[index] != NonFinite)
     {
       const auto r = reasons_[index];
-      keep = (r == Supported || r == Persistent || r == Confirmed || r == BeyondReach || r == Adjacent ||
-              r == AcrossRings) != negative_;
+      keep = keeps (r) != negative_;
     }
     if (keep)
       indices.push_back (index);
