@@ -158,6 +158,7 @@ namespace arcfilter
       f->setFreeSpace (c.ratf_free_space);
       f->setMapSupport (c.ratf_map_support);
       f->setRingSupport (c.ratf_ring_support);
+      f->setGapSupport (c.ratf_gap_support);
       f->setVoxelSize (c.ratf_voxel);
       if (c.ratf_weak_k < 1)
         throw std::invalid_argument ("--ratf-weak-k must be >= 1");

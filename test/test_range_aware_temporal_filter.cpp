@@ -588,3 +588,38 @@ TEST (RangeAwareTemporalFilter, R8DoesNotSupportAWeakReturn)
   FilterI g;
   EXPECT_EQ (step (g, pole), (pcl::Indices{0, 1}));
 }
+
+TEST (RangeAwareTemporalFilter, R9BridgesADropoutOnTheSameSurfaceOnly)
+{
+  // Lone returns on one ring (elevation 0, VLP-16: dA 0.2 deg, G = 8 steps = 1.6 deg), each pair
+  // far from the others. R(20 m) = 0.21 m, so R1 supports none of them; the rings hold nothing
+  // else, so R8 cannot either.
+  Cloud c;
+  // 0, 1: a wall at 20 m with the four returns between them missing: 1.0 deg apart, 0.35 m
+  // (within kappa rho phi = 1.05 m): both kept, AcrossGap.
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 10.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 11.0, 0.0));
+  // 2, 3: 2.0 deg apart (10 steps > G), 0.70 m: removed.
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 60.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 62.0, 0.0));
+  // 4, 5: 1.0 deg apart but 1.5 m deeper (1.54 m > kappa rho phi = 1.05 m): a particle in front
+  // of a surface, removed.
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 110.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (21.5, 111.0, 0.0));
+  Filter f;
+  EXPECT_TRUE (f.getGapSupport ());
+  EXPECT_EQ (step (f, c), (pcl::Indices{0, 1}));
+  EXPECT_EQ (f.getLastReasons ()[0], Filter::AcrossGap);
+  EXPECT_EQ (f.getLastReasons ()[1], Filter::AcrossGap);
+  for (int i = 2; i < 6; ++i)
+    EXPECT_EQ (f.getLastReasons ()[i], Filter::Unsupported) << i;
+  Filter g;
+  g.setGapSupport (false);
+  EXPECT_TRUE (step (g, c).empty ());
+  Filter h;
+  h.setGapSupport (true, 12.0);  // a longer dropout bridged: pair 2, 3 too
+  EXPECT_EQ (step (h, c), (pcl::Indices{0, 1, 2, 3}));
+  Filter s;
+  s.setSupport (false);  // R9 is part of in-scan support
+  EXPECT_TRUE (step (s, c).empty ());
+}

@@ -43,6 +43,7 @@ namespace arcfilter
     bool ratf_reach = true;                ///< R5 keep returns beyond the arc reach
     bool ratf_map_support = true;          ///< R6 keep returns within a voxel of confirmed structure
     bool ratf_ring_support = true;         ///< R8 support from the neighbouring beams of the adjacent rings
+    bool ratf_gap_support = true;          ///< R9 support across dropouts along the scan
     double ratf_reach_m = 40.0;            ///< D_reach, m (paper Sec. III-B: 39.71 m)
     int ratf_k = 1;                        ///< R1 other points of the same scan needed within R(rho)
     bool ratf_weak = true;                 ///< R7 weak returns need K_w neighbours (intensity inputs only)

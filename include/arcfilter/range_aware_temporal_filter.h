@@ -136,7 +136,23 @@ namespace arcfilter
     *     kappa rho dE, or a window two rings high, saved more real voxels on KITTI but kept arcs
     *     on the VLP-16 flights, whose 2 deg rings are far apart.
     *
-    * A point that is not kept by R1 (with R7's demand, and not vetoed by R4), R2, R3, R5, R6 or R8 is removed. Points with a
+    *  R9 support across dropouts (setGapSupport). A ring misses returns where too little light
+    *     comes back: dark, wet or specular patches, and far surfaces near the detection limit,
+    *     return nothing for some firings. A return on such a surface has its nearest neighbours
+    *     a few steps away, beyond R1's kappa steps, although they lie on the same surface. A
+    *     return that R1, R6 and R8 leave unsupported (and that R7 does not call weak) is kept (R4,
+    *     when on, vetoes it as it vetoes R1's support) when K other returns of the same scan lie
+    *     within the angle G dA of its ray (any direction, G the longest dropout bridged) and
+    *     within kappa rho phi of it in 3D, phi the angle actually spanned: the surface between
+    *     them seen at incidence up to 70.5 deg, R1's bound over a longer step. An arc particle
+    *     floats in free air, so the returns nearest to it in angle lie much farther from it in
+    *     3D, or many steps away. G = 8 (default) comes from real data: on the KITTI frames
+    *     (HDL-64E) 1340 of the 1565 real returns that R1 and R8 left unsupported have such a
+    *     neighbour within 8 steps (median 4.1 steps), and 9 of 942 injected particle returns do
+    *     (median 60); on the simulated VLP-16 flights no arc return has one within 10 steps, and
+    *     every G from 5 to 8 gives the same scores there (docs/accuracy.md).
+    *
+    * A point that is not kept by R1 (with R7's demand, and not vetoed by R4), R2, R3, R5, R6, R8 or R9 is removed. Points with a
     * NaN/Inf coordinate are never kept. Decisions are deterministic (no randomness).
     */
   template <typename PointT>
@@ -191,6 +207,10 @@ namespace arcfilter
       /** \brief R8 on/off (default on; acts only with R1 on). */
       void setRingSupport (bool on) { ring_support_ = on; }
       bool getRingSupport () const { return ring_support_; }
+      /** \brief R9 on/off and G, the longest dropout bridged in azimuth steps (defaults on, 8;
+        * acts only with R1 on). */
+      void setGapSupport (bool on, double steps = 8.0) { gap_support_ = on; gap_steps_ = steps; }
+      bool getGapSupport () const { return gap_support_; }
       /** \brief R7 on/off, I_weak in intensity units, the least K_w and R_ref in m (defaults on, 1, 3, 0;
         * R_ref = 0: the intensity is range-compensated and I_weak holds at every range).
         */
@@ -224,12 +244,13 @@ namespace arcfilter
 
       /** \brief Why the last call kept or removed each point (diagnostics, tests). */
       enum Reason : std::uint8_t { NonFinite = 0, Supported, Persistent, Confirmed, Vetoed, Revoked, Unsupported, BeyondReach, Adjacent, Weak,
-                                   AcrossRings };
+                                   AcrossRings, AcrossGap };
       const std::vector<std::uint8_t> &getLastReasons () const { return reasons_; }
       /** \brief Whether a point with this reason is kept. */
       static bool keeps (std::uint8_t r)
       {
-        return r == Supported || r == Persistent || r == Confirmed || r == BeyondReach || r == Adjacent || r == AcrossRings;
+        return r == Supported || r == Persistent || r == Confirmed || r == BeyondReach || r == Adjacent || r == AcrossRings ||
+               r == AcrossGap;
       }
 
       /** \brief R4 counts for world point \a p against the stored past scans. */
@@ -316,6 +337,8 @@ namespace arcfilter
       bool reach_on_ = true;
       bool map_support_ = true;
       bool ring_support_ = true;
+      bool gap_support_ = true;
+      double gap_steps_ = 8.0;
       double reach_ = 40.0;
       bool weak_on_ = true, intensity_valid_ = true;
       float weak_intensity_ = 1.f;

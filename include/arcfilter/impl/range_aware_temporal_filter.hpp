@@ -474,6 +474,33 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     return found >= k_;
   };
 
+  // R9: a return within G dA of the ray and kappa rho phi of the point, phi the angle between them.
+  const double max_phi = std::min (M_PI / 2, gap_steps_ * sensor_.azimuth_step), cos_max_phi = std::cos (max_phi);
+  auto acrossGap = [&] (pcl::index_t index) -> bool {
+    const PointT &p = (*input_)[index];
+    const Eigen::Vector3f pw = p.getVector3fMap ();
+    const double rho = (pw - origin).norm ();
+    if (weak && detail::ratfIntensity (p) < weakThreshold (rho))
+      return false;  // R7, as for R8
+    const double reach = std::max (r_min_, kappa_ * rho * max_phi);
+    const Eigen::Vector3d u = ((pw - origin).template cast<double> ()) / rho;
+    int found = 0;
+    support_grid.forEachNear (support_pos[index], reach * reach, [&] (std::uint32_t j) {
+      const std::uint32_t id = support_grid.ids ()[j];
+      if (static_cast<pcl::index_t> (id) == index)
+        return false;
+      const Eigen::Vector3f qw = (*input_)[id].getVector3fMap ();
+      const Eigen::Vector3d v = (qw - origin).template cast<double> ();
+      const double c = u.dot (v) / v.norm ();
+      if (!(c >= cos_max_phi))
+        return false;
+      const double lim = kappa_ * rho * std::max (std::acos (std::min (1.0, c)), sensor_.azimuth_step);
+      found += static_cast<double> ((qw - pw).squaredNorm ()) <= lim * lim;
+      return found >= k_;
+    });
+    return found >= k_;
+  };
+
   // Whether a voxel of the 27 around pw within box distance sqrt(D2) of it satisfies pred.
   auto voxelNear = [&] (const Eigen::Vector3f &pw, double D2, auto pred) -> bool {
     const auto vi = voxelOf (pw);
@@ -569,8 +596,8 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         if (free_space_ && freeSpaceSays (pw, 2, false))  // in-scan support, vetoed as R1's is
           reason = Vetoed;
       }
-      // R3 across voxel faces, last: it costs 27 lookups, and only returns no other rule keeps
-      // need it. The box distance is R(rho), the sampling step a static return wanders by.
+      // R3 across voxel faces after the in-scan rules but before R9: it costs 27 lookups, and only
+      // returns no other rule keeps need it. The box distance is R(rho), the sampling step a static return wanders by.
       if (reason == Unsupported && confirmation_)
       {
         const double tol = supportRadius ((pw - origin).norm ());
@@ -580,6 +607,12 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         };
         if (voxelNear (pw, T2, pendingOld))
           reason = Confirmed;
+      }
+      if (reason == Unsupported && gap_support_ && support_ && support != 2 && acrossGap (index))
+      {
+        reason = AcrossGap;
+        if (free_space_ && freeSpaceSays (pw, 2, false))  // in-scan support, vetoed as R1's is
+          reason = Vetoed;
       }
       if (reason == Unsupported && support == 2)
         reason = Weak;  // diagnostics: R1 alone would have kept it
