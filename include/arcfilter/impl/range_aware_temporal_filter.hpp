@@ -525,8 +525,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   // Decisions.
   const std::uint32_t P = persistenceScans ();
   const std::uint32_t forget = static_cast<std::uint32_t> (std::ceil (tau_forget_ * sensor_.scan_rate));
-  // R3 across voxel faces: a pending voxel whose first observation is P scans old and not forgotten.
-  // Squared distance from p to the box of the returns observed in v.
+  // Squared distance from p to the box of the returns observed in v (R3 across faces, R6).
   auto boxDistance2 = [] (const Eigen::Vector3f &p, const Voxel &v) {
     double d2 = 0.0;
     for (int a = 0; a < 3; ++a)
@@ -583,8 +582,8 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       }
       else if (map_support_)
       {
-        // R6: a confirmed voxel whose kept returns lie within r_v of the point (box distance; the
-        // voxels whose cells are that near, of the 27 around it).
+        // R6: a confirmed voxel whose returns lie within r_v of the point (box distance; of the 27
+        // voxels around it, those whose cells are that near).
         const double D2 = voxel_ * voxel_;
         if (voxelNear (pw, D2, [&] (const Voxel &v) { return v.confirmed && boxDistance2 (pw, v) <= D2; }))
           reason = Adjacent;
@@ -596,8 +595,9 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         if (free_space_ && freeSpaceSays (pw, 2, false))  // in-scan support, vetoed as R1's is
           reason = Vetoed;
       }
-      // R3 across voxel faces after the in-scan rules but before R9: it costs 27 lookups, and only
-      // returns no other rule keeps need it. The box distance is R(rho), the sampling step a static return wanders by.
+      // R3 across voxel faces after R1-R8 but before R9: it costs 27 lookups, and only returns no
+      // other rule keeps need it. A pending voxel P scans old, not forgotten, whose returns lie
+      // within R(rho) of the point: the sampling step a static return wanders by.
       if (reason == Unsupported && confirmation_)
       {
         const double tol = supportRadius ((pw - origin).norm ());
