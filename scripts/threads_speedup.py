@@ -103,7 +103,7 @@ def main():
         "The runs alternate between 1 and 2 threads; each ratio is taken per pair (1 / 2 threads).",
         "",
         "*Process* is the wall time around the whole process, which includes loading its shared",
-        "libraries (PCL, VTK, OctoMap: about 60 ms here, serial); *pipeline* is the run's own wall time",
+        "libraries (PCL, OctoMap: about 10 ms here since pcd_filter stopped linking pcl_io and VTK), serial; *pipeline* is the run's own wall time",
         "from its metrics (`wall_s`: first read to map written). CPU is user + system time of the process.",
         "",
         "| set-up | process, 1 / 2 threads (s) | process speed-up, median (range) | pipeline, 1 / 2 threads (s) | pipeline speed-up, median (range) | CPU, 1 / 2 threads (s) | outputs identical |",
