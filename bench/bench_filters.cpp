@@ -299,6 +299,17 @@ namespace
         sink.addScan (*seq->labelled[i], seq->kept[i], seq->origins[i]);
       times.push_back (msSince (t0));
     }
+    // The sink updates the tree once per batch of M = 2 scans, so its per-scan times alternate
+    // between buffering and the batch's update; the batch is its unit of work.
+    std::vector<double> batches;
+    for (std::size_t b = 0; b + 1 < times.size (); b += 2)
+      batches.push_back (times[b] + times[b + 1]);
+    if (!batches.empty ())
+    {
+      const double mx = *std::max_element (batches.begin (), batches.end ());
+      std::nth_element (batches.begin (), batches.begin () + batches.size () / 2, batches.end ());
+      state.counters["batch_max_over_median"] = mx / batches[batches.size () / 2];
+    }
     tailCounters (state, times);
   }
 
