@@ -454,8 +454,6 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     const PointT &p = (*input_)[index];
     const Eigen::Vector3f pw = p.getVector3fMap ();
     const double rho = (pw - origin).norm ();
-    if (weak && detail::ratfIntensity (p) < weakThreshold (rho))
-      return false;  // R7: a weak return needs a surface within R(rho), not a beam's neighbour
     const double G = std::max (r_min_, ring_gate * rho);
     const Eigen::Vector3d u = (to_sensor * (pw - origin)).template cast<double> ();
     const double hu = std::hypot (u.x (), u.y ()), nu = u.norm ();
@@ -477,11 +475,8 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   // R9: a return within G dA of the ray and kappa rho phi of the point, phi the angle between them.
   const double max_phi = std::min (M_PI / 2, gap_steps_ * sensor_.azimuth_step), cos_max_phi = std::cos (max_phi);
   auto acrossGap = [&] (pcl::index_t index) -> bool {
-    const PointT &p = (*input_)[index];
-    const Eigen::Vector3f pw = p.getVector3fMap ();
+    const Eigen::Vector3f pw = (*input_)[index].getVector3fMap ();
     const double rho = (pw - origin).norm ();
-    if (weak && detail::ratfIntensity (p) < weakThreshold (rho))
-      return false;  // R7, as for R8
     const double reach = std::max (r_min_, kappa_ * rho * max_phi);
     const Eigen::Vector3d u = ((pw - origin).template cast<double> ()) / rho;
     int found = 0;
@@ -501,12 +496,14 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     return found >= k_;
   };
 
+  // Distance from c to [lo, hi] along one axis.
+  auto axisGap = [] (double c, double lo, double hi) { return c < lo ? lo - c : (c > hi ? c - hi : 0.0); };
   // Whether a voxel of the 27 around pw within box distance sqrt(D2) of it satisfies pred.
   auto voxelNear = [&] (const Eigen::Vector3f &pw, double D2, auto pred) -> bool {
     const auto vi = voxelOf (pw);
     auto gap = [&] (float v, std::int64_t i) {
-      const double lo = static_cast<double> (i) * voxel_, hi = lo + voxel_;
-      return v < lo ? lo - v : (v > hi ? v - hi : 0.0);
+      const double lo = static_cast<double> (i) * voxel_;
+      return axisGap (v, lo, lo + voxel_);
     };
     for (std::int64_t dx = -1; dx <= 1; ++dx)
       for (std::int64_t dy = -1; dy <= 1; ++dy)
@@ -526,15 +523,17 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   const std::uint32_t P = persistenceScans ();
   const std::uint32_t forget = static_cast<std::uint32_t> (std::ceil (tau_forget_ * sensor_.scan_rate));
   // Squared distance from p to the box of the returns observed in v (R3 across faces, R6).
-  auto boxDistance2 = [] (const Eigen::Vector3f &p, const Voxel &v) {
+  auto boxDistance2 = [&] (const Eigen::Vector3f &p, const Voxel &v) {
     double d2 = 0.0;
     for (int a = 0; a < 3; ++a)
     {
-      const double c = p[a], g = c < v.lo[a] ? v.lo[a] - c : (c > v.hi[a] ? c - v.hi[a] : 0.0);
+      const double g = axisGap (p[a], v.lo[a], v.hi[a]);
       d2 += g * g;
     }
     return d2;
   };
+  // R3: a voxel whose first observation is P scans old and not forgotten.
+  auto oldEnough = [&] (const Voxel &v) { return v.seen && v.last + forget >= scan_ && scan_ >= v.first + P; };
   // Each lookup's slot is fetched a few points ahead: the probe's cache miss was a quarter of the
   // decisions' time.
   const pcl::Indices &todo = *indices_;
@@ -567,7 +566,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     }
     else
     {
-      if (confirmation_ && known && voxel->seen && voxel->last + forget >= scan_ && scan_ >= voxel->first + P)
+      if (confirmation_ && known && oldEnough (*voxel))
         reason = Confirmed;
       else if ((reach_on_ && (pw - origin).norm () > reach_) || (support = supportOf (index)) == 1)
       {
@@ -588,13 +587,17 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         if (voxelNear (pw, D2, [&] (const Voxel &v) { return v.confirmed && boxDistance2 (pw, v) <= D2; }))
           reason = Adjacent;
       }
+      // R8 and R9 are in-scan support: only with R1 on, vetoed by R4 as R1's support is, and not
+      // for a return R7 calls weak (it needs a surface within R(rho), not a beam's neighbour).
+      auto bridgeable = [&] {
+        return support_ && support != 2 && !(weak && detail::ratfIntensity (p) < weakThreshold ((pw - origin).norm ()));
+      };
+      auto keepInScan = [&] (std::uint8_t r) {
+        reason = free_space_ && freeSpaceSays (pw, 2, false) ? static_cast<std::uint8_t> (Vetoed) : r;
+      };
       // R8 after R6: both keep, and R6 costs 27 lookups where R8 searches kappa rho dE.
-      if (reason == Unsupported && ring_support_ && support_ && support != 2 && acrossRings (index))
-      {
-        reason = AcrossRings;
-        if (free_space_ && freeSpaceSays (pw, 2, false))  // in-scan support, vetoed as R1's is
-          reason = Vetoed;
-      }
+      if (reason == Unsupported && ring_support_ && bridgeable () && acrossRings (index))
+        keepInScan (AcrossRings);
       // R3 across voxel faces after R1-R8 but before R9: it costs 27 lookups, and only returns no
       // other rule keeps need it. A pending voxel P scans old, not forgotten, whose returns lie
       // within R(rho) of the point: the sampling step a static return wanders by.
@@ -602,18 +605,11 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       {
         const double tol = supportRadius ((pw - origin).norm ());
         const double T2 = tol * tol;
-        auto pendingOld = [&] (const Voxel &v) {
-          return v.seen && v.last + forget >= scan_ && scan_ >= v.first + P && boxDistance2 (pw, v) <= T2;
-        };
-        if (voxelNear (pw, T2, pendingOld))
+        if (voxelNear (pw, T2, [&] (const Voxel &v) { return oldEnough (v) && boxDistance2 (pw, v) <= T2; }))
           reason = Confirmed;
       }
-      if (reason == Unsupported && gap_support_ && support_ && support != 2 && acrossGap (index))
-      {
-        reason = AcrossGap;
-        if (free_space_ && freeSpaceSays (pw, 2, false))  // in-scan support, vetoed as R1's is
-          reason = Vetoed;
-      }
+      if (reason == Unsupported && gap_support_ && bridgeable () && acrossGap (index))
+        keepInScan (AcrossGap);
       if (reason == Unsupported && support == 2)
         reason = Weak;  // diagnostics: R1 alone would have kept it
     }
