@@ -145,12 +145,13 @@ FILTERS = {
     'ratf+R4': ['--filter', 'ratf', '--ratf-with', 'free-space'],  # R4 is opt-in
     'ratf-R5': ['--filter', 'ratf', '--ratf-without', 'reach'],
     'ratf-R6': ['--filter', 'ratf', '--ratf-without', 'map-support'],
+    'ratf-R6shape': ['--filter', 'ratf', '--ratf-without', 'map-shape'],
     'ratf-R7': ['--filter', 'ratf', '--ratf-without', 'weak'],
     'ratf-R8': ['--filter', 'ratf', '--ratf-without', 'ring-support'],
     'ratf-R9': ['--filter', 'ratf', '--ratf-without', 'gap-support'],
 }
 # One rule changed at a time: the default's rules switched off, the opt-in R4 switched on.
-ABLATIONS = ['ratf-R1', 'ratf-R2', 'ratf-R3', 'ratf+R4', 'ratf-R5', 'ratf-R6', 'ratf-R7', 'ratf-R8', 'ratf-R9']
+ABLATIONS = ['ratf-R1', 'ratf-R2', 'ratf-R3', 'ratf+R4', 'ratf-R5', 'ratf-R6', 'ratf-R6shape', 'ratf-R7', 'ratf-R8', 'ratf-R9']
 
 
 def filter_and_score(build, raw, work, name, extra=()):

@@ -157,6 +157,7 @@ namespace arcfilter
       f->setConfirmation (c.ratf_confirmation, c.ratf_tau_persist);
       f->setFreeSpace (c.ratf_free_space);
       f->setMapSupport (c.ratf_map_support);
+      f->setMapSupportShape (c.ratf_map_shape);
       f->setRingSupport (c.ratf_ring_support);
       f->setGapSupport (c.ratf_gap_support);
       f->setVoxelSize (c.ratf_voxel);

@@ -193,6 +193,54 @@ TEST (RangeAwareTemporalFilter, R6ConfirmedStructureSupportsItsNeighbourhood)
   }
 }
 
+TEST (RangeAwareTemporalFilter, R6KeepsAReturnOnTheStructuresShapeNotBesideIt)
+{
+  // Two structures confirmed over scans 0-5, 20 m from the sensor: a wire along y (4 returns
+  // 0.2 m apart, a line) and a flat patch (4 x 4 returns, a plane). Scan 6 holds four lone returns,
+  // each 0.6 m from a structure's returns (within r_v, so R6 without its shape test keeps all):
+  //   A on the wire's line, past its last return;   B beside the wire, across it (an arc);
+  //   D in the patch's plane, past its edge;         E above the patch.
+  // With the shape test A and D are kept and B and E removed. The scene sits 4000 m from the
+  // world origin too, where float E[x^2] - m^2 is off by several m^2 (rounding) on these returns.
+  for (const float ox : {0.f, 4000.f})
+  {
+    auto at = [&] (float x, float y, float z) { return pcl::PointXYZ (ox + x, y, z); };
+    Cloud structure;
+    for (int i = 0; i < 4; ++i)
+      structure.push_back (at (20.5f, 0.1f + 0.2f * i, 3.5f));  // the wire, voxel (20, 0, 3)
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j)
+        structure.push_back (at (20.1f + 0.2f * i, 6.1f + 0.2f * j, 0.5f));  // the patch, voxel (20, 6, 0)
+    Cloud lone;
+    lone.push_back (at (20.5f, 1.3f, 3.5f));   // A: 0.6 m past the wire's end, on its line
+    lone.push_back (at (21.1f, 0.4f, 3.5f));   // B: 0.6 m beside the wire
+    lone.push_back (at (21.3f, 6.4f, 0.5f));   // D: 0.6 m past the patch's edge, in its plane
+    lone.push_back (at (20.4f, 6.4f, 1.1f));   // E: 0.6 m above the patch
+    for (auto *c : {&structure, &lone})
+      c->sensor_origin_ = Eigen::Vector4f (ox, 0.f, 0.f, 0.f);
+    for (bool shape : {true, false})
+    {
+      Filter f;
+      f.setMapSupportShape (shape);
+      EXPECT_TRUE (f.getMapSupportShape () == shape);
+      for (int s = 0; s <= 5; ++s)
+        EXPECT_EQ (step (f, structure).size (), structure.size ()) << "scan " << s;  // R1, then R3
+      ASSERT_EQ (f.confirmedVoxels (), 2u);
+      const auto kept = step (f, lone);
+      if (shape)
+      {
+        EXPECT_EQ (kept, (pcl::Indices{0, 2})) << "origin x " << ox;
+        EXPECT_EQ (f.getLastReasons ()[1], Filter::Unsupported);
+        EXPECT_EQ (f.getLastReasons ()[3], Filter::Unsupported);
+      }
+      else
+        EXPECT_EQ (kept, (pcl::Indices{0, 1, 2, 3})) << "origin x " << ox;
+      EXPECT_EQ (f.getLastReasons ()[0], Filter::Adjacent);
+      EXPECT_EQ (f.getLastReasons ()[2], Filter::Adjacent);
+    }
+  }
+}
+
 TEST (RangeAwareTemporalFilter, R3ForgetsAfterTauForget)
 {
   // Two lone returns 6 s apart (longer than tau_forget = 5 s): no confirmation.

@@ -42,6 +42,7 @@ namespace arcfilter
     double ratf_voxel = 1.0;               ///< m, confirmation map voxel
     bool ratf_reach = true;                ///< R5 keep returns beyond the arc reach
     bool ratf_map_support = true;          ///< R6 keep returns within a voxel of confirmed structure
+    bool ratf_map_shape = true;            ///< R6 only across the thin axes of that structure's returns
     bool ratf_ring_support = true;         ///< R8 support from the neighbouring beams of the adjacent rings
     bool ratf_gap_support = true;          ///< R9 support across dropouts along the scan
     double ratf_reach_m = 40.0;            ///< D_reach, m (paper Sec. III-B: 39.71 m)

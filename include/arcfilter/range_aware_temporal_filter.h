@@ -77,6 +77,19 @@ namespace arcfilter
     *     hits on conductors, lattice members and the edges of the sensor's field of view, which
     *     a spinning lidar samples once per pass: measured on the simulated flights it cut the
     *     real voxels lost by 3-5x (docs/accuracy.md).
+    *     Shape test (setMapSupportShape): arcs are born at the energized conductor, so the arc
+    *     returns R6 kept were beside a wire, 0.5-1 m across it, where no return of the wire can
+    *     lie. The return must also lie on the structure's shape: along the two thinnest
+    *     principal axes of the voxel's returns (across a wire; the normal and, loosely, the
+    *     in-plane width of a surface), within C sigma + R(rho) of their mean, sigma the returns'
+    *     spread along that axis (the structure's thickness and the range noise) and R(rho) the
+    *     sampling step a return wanders by between scans. The longest axis is free: a wire or an
+    *     edge goes on past what was seen. C = 5 (default) is a 5-sigma bound, which a return of
+    *     the same structure with Gaussian range noise exceeds once in 10^6; voxels with fewer
+    *     than 4 returns (always coplanar) have no measured shape and keep the box test alone.
+    *     Measured (docs/accuracy.md): the simulated flights score the same for every C from 3
+    *     to 10 (the arcs lie tens of sigma off a wire), KITTI's real voxels lost fall from 47 to
+    *     41 over that range (34 without the test).
     *
     *  R5 arc reach (setArcReach). Arc particles are produced by the field around the energized
     *     conductor the drone works on: the paper measured them up to 39.71 m from the contact
@@ -204,6 +217,9 @@ namespace arcfilter
       /** \brief R6 on/off (default on). */
       void setMapSupport (bool on) { map_support_ = on; }
       bool getMapSupport () const { return map_support_; }
+      /** \brief R6's shape test on/off and its bound C in standard deviations (defaults on, 5). */
+      void setMapSupportShape (bool on, double sigmas = 5.0) { map_shape_ = on; shape_sigmas_ = sigmas; }
+      bool getMapSupportShape () const { return map_shape_; }
       /** \brief R8 on/off (default on; acts only with R1 on). */
       void setRingSupport (bool on) { ring_support_ = on; }
       bool getRingSupport () const { return ring_support_; }
@@ -302,6 +318,11 @@ namespace arcfilter
         // Bounding box of the returns observed in the voxel since `first` (R3 across faces and R6
         // measure from it, not from the cell); valid while seen.
         float lo[3] = {0.f, 0.f, 0.f}, hi[3] = {0.f, 0.f, 0.f};
+        // Count, mean and scatter (xx, xy, xz, yy, yz, zz) of the same returns, for R6's shape
+        // test. Welford's update: E[xx] - m m^T in float loses a conductor's millimetre spread
+        // to cancellation over thousands of returns.
+        std::uint32_t n = 0;
+        float mean[3] = {0.f, 0.f, 0.f}, m2[6] = {0.f, 0.f, 0.f, 0.f, 0.f, 0.f};
       };
       struct Pixel
       {
@@ -336,6 +357,8 @@ namespace arcfilter
       double voxel_ = 1.0;
       bool reach_on_ = true;
       bool map_support_ = true;
+      bool map_shape_ = true;
+      double shape_sigmas_ = 5.0;
       bool ring_support_ = true;
       bool gap_support_ = true;
       double gap_steps_ = 8.0;

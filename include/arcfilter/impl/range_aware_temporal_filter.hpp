@@ -8,6 +8,8 @@
 #include <limits>
 #include <numeric>
 
+#include <Eigen/Eigenvalues>
+
 #include <pcl/type_traits.h>
 
 namespace arcfilter
@@ -532,6 +534,21 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     }
     return d2;
   };
+  // R6's shape test: along the two thinnest principal axes of v's returns, p lies within C sigma
+  // + tol of their mean. The longest axis is free: a wire or an edge goes on past what was seen.
+  auto onShape = [&] (const Eigen::Vector3f &p, const Voxel &v, double tol) {
+    if (!map_shape_ || v.n < 4)  // up to three returns are coplanar whatever they hit
+      return true;
+    const float s = 1.f / static_cast<float> (v.n);
+    Eigen::Matrix3f c;
+    c << v.m2[0], v.m2[1], v.m2[2], v.m2[1], v.m2[3], v.m2[4], v.m2[2], v.m2[4], v.m2[5];
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> es (c * s);
+    const Eigen::Vector3f d = es.eigenvectors ().transpose () * (p - Eigen::Vector3f (v.mean[0], v.mean[1], v.mean[2]));
+    for (int a = 0; a < 2; ++a)  // eigenvalues ascending
+      if (std::abs (d[a]) > shape_sigmas_ * std::sqrt (std::max (0.f, es.eigenvalues ()[a])) + tol)
+        return false;
+    return true;
+  };
   // R3: a voxel whose first observation is P scans old and not forgotten.
   auto oldEnough = [&] (const Voxel &v) { return v.seen && v.last + forget >= scan_ && scan_ >= v.first + P; };
   // Each lookup's slot is fetched a few points ahead: the probe's cache miss was a quarter of the
@@ -584,7 +601,8 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         // R6: a confirmed voxel whose returns lie within r_v of the point (box distance; of the 27
         // voxels around it, those whose cells are that near).
         const double D2 = voxel_ * voxel_;
-        if (voxelNear (pw, D2, [&] (const Voxel &v) { return v.confirmed && boxDistance2 (pw, v) <= D2; }))
+        const double tol = supportRadius ((pw - origin).norm ());
+        if (voxelNear (pw, D2, [&] (const Voxel &v) { return v.confirmed && boxDistance2 (pw, v) <= D2 && onShape (pw, v, tol); }))
           reason = Adjacent;
       }
       // R8 and R9 are in-scan support: only with R1 on, vetoed by R4 as R1's support is, and not
@@ -634,16 +652,30 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       v.first = scan_;
       std::copy (c, c + 3, v.lo);  // a forgotten observation leaves the box too
       std::copy (c, c + 3, v.hi);
+      v.n = 0;
+      std::fill (v.mean, v.mean + 3, 0.f);
+      std::fill (v.m2, v.m2 + 6, 0.f);
     }
     v.seen = true;
     v.last = scan_;
     if (r == Confirmed)
       v.confirmed = true;
+    float before[3], after[3];
+    ++v.n;
     for (int a = 0; a < 3; ++a)
     {
       v.lo[a] = std::min (v.lo[a], c[a]);
       v.hi[a] = std::max (v.hi[a], c[a]);
+      before[a] = c[a] - v.mean[a];
+      v.mean[a] += before[a] / static_cast<float> (v.n);
+      after[a] = c[a] - v.mean[a];
     }
+    v.m2[0] += before[0] * after[0];
+    v.m2[1] += before[0] * after[1];
+    v.m2[2] += before[0] * after[2];
+    v.m2[3] += before[1] * after[1];
+    v.m2[4] += before[1] * after[2];
+    v.m2[5] += before[2] * after[2];
   }
 
   // Output.
