@@ -105,8 +105,8 @@ main (int argc, char **argv)
   auto &f = cfg.filter;
   app.add_option ("--filter", f.type, "Filter: ratf (range-aware temporal, see range_aware_temporal_filter.h), tprf (the paper's), lior, ror, dror (Charron 2018), dsor (Kurup 2021), none")
     ->check (CLI::IsMember ({"ratf", "tprf", "lior", "ror", "dror", "dsor", "none"}))->capture_default_str ();
-  app.add_option ("--ratf-without", ratf_without, "ratf ablation: rules to switch off (support, persistence, confirmation, reach, map-support, map-shape, weak, ring-support, gap-support)")
-    ->check (CLI::IsMember ({"support", "persistence", "confirmation", "free-space", "reach", "map-support", "map-shape", "weak", "ring-support", "gap-support"}));
+  app.add_option ("--ratf-without", ratf_without, "ratf ablation: rules to switch off (support, persistence, confirmation, reach, map-support, map-shape, weak, ring-support, gap-support, track-support)")
+    ->check (CLI::IsMember ({"support", "persistence", "confirmation", "free-space", "reach", "map-support", "map-shape", "weak", "ring-support", "gap-support", "track-support"}));
   app.add_option ("--ratf-with", ratf_with, "ratf: opt-in rules to switch on (free-space: R4, the veto from past scans' rays; off by default, see docs/accuracy.md)")
     ->check (CLI::IsMember ({"free-space"}));
   app.add_option ("--ratf-k", f.ratf_k, "ratf: other points of the same scan needed within R(rho)")->check (CLI::Range (1, 100))->capture_default_str ();
@@ -170,6 +170,7 @@ main (int argc, char **argv)
     if (w == "weak") f.ratf_weak = false;
     if (w == "ring-support") f.ratf_ring_support = false;
     if (w == "gap-support") f.ratf_gap_support = false;
+    if (w == "track-support") f.ratf_track_support = false;
   }
   for (const auto &w : ratf_with)
   {

@@ -160,6 +160,7 @@ namespace arcfilter
       f->setMapSupportShape (c.ratf_map_shape);
       f->setRingSupport (c.ratf_ring_support);
       f->setGapSupport (c.ratf_gap_support);
+      f->setTrackSupport (c.ratf_track_support);
       f->setVoxelSize (c.ratf_voxel);
       if (c.ratf_weak_k < 1)
         throw std::invalid_argument ("--ratf-weak-k must be >= 1");

@@ -671,3 +671,46 @@ TEST (RangeAwareTemporalFilter, R9BridgesADropoutOnTheSameSurfaceOnly)
   s.setSupport (false);  // R9 is part of in-scan support
   EXPECT_TRUE (step (s, c).empty ());
 }
+
+TEST (RangeAwareTemporalFilter, R10KeepsAReturnThatContinuesATrackOfLoneReturns)
+{
+  // Four lone returns per scan, 10-25 m away, far apart from each other, seen in scans 0, 1, 2:
+  //   T a ring crossing a wire: 0.5 m further along it each scan (faster than 2 R(rho) = 0.42 m);
+  //   J one particle seen three times, wandering 0.05 m;
+  //   D a particle drifting 0.3 m per scan, slower than 2 R(rho) = 0.39 m there;
+  //   O a track whose third return lies 0.5 m off where the first two point.
+  // Only T's third return is kept (R10), and only with R10 on.
+  auto scan = [] (int s) {
+    Cloud c;
+    c.push_back (pcl::PointXYZ (20.f, 0.5f * s, 3.f));                                   // T
+    c.push_back (pcl::PointXYZ (10.f + 0.05f * s, -5.f, 3.f));                           // J
+    c.push_back (pcl::PointXYZ (15.f, -10.f, 5.f + 0.3f * s));                           // D
+    c.push_back (pcl::PointXYZ (20.f, 10.f + 0.5f * s, s == 2 ? 3.5f : 3.f));            // O
+    return c;
+  };
+  for (bool on : {true, false})
+  {
+    Filter f;
+    f.setTrackSupport (on);
+    EXPECT_TRUE (f.getTrackSupport () == on);
+    EXPECT_TRUE (step (f, scan (0)).empty ());
+    EXPECT_TRUE (step (f, scan (1)).empty ());
+    const auto kept = step (f, scan (2));
+    if (on)
+    {
+      EXPECT_EQ (kept, (pcl::Indices{0}));
+      EXPECT_EQ (f.getLastReasons ()[0], Filter::AlongTrack);
+    }
+    else
+      EXPECT_TRUE (kept.empty ());
+  }
+  // T's track with its first two returns more than P = 5 scans old no longer counts.
+  Filter g;
+  step (g, scan (0));
+  step (g, scan (1));
+  for (int s = 0; s < 5; ++s)
+    step (g, Cloud ());
+  Cloud late;
+  late.push_back (pcl::PointXYZ (20.f, 0.5f * 7, 3.f));  // where T would be at scan 7
+  EXPECT_TRUE (step (g, late).empty ());
+}

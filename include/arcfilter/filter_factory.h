@@ -45,6 +45,7 @@ namespace arcfilter
     bool ratf_map_shape = true;            ///< R6 only across the thin axes of that structure's returns
     bool ratf_ring_support = true;         ///< R8 support from the neighbouring beams of the adjacent rings
     bool ratf_gap_support = true;          ///< R9 support across dropouts along the scan
+    bool ratf_track_support = true;        ///< R10 a lone return that continues a track of lone returns
     double ratf_reach_m = 40.0;            ///< D_reach, m (paper Sec. III-B: 39.71 m)
     int ratf_k = 1;                        ///< R1 other points of the same scan needed within R(rho)
     bool ratf_weak = true;                 ///< R7 weak returns need K_w neighbours (intensity inputs only)

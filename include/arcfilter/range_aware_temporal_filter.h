@@ -165,7 +165,22 @@ namespace arcfilter
     *     (median 60); on the simulated VLP-16 flights no arc return has one within 10 steps, and
     *     every G from 5 to 8 gives the same scores there (docs/accuracy.md).
     *
-    * A point that is not kept by R1 (with R7's demand, and not vetoed by R4), R2, R3, R5, R6, R8 or R9 is removed. Points with a
+    *  R10 support along a track (setTrackSupport). The sensor moves, so each ring sweeps across
+    *     thin static structure (a wire, a lattice member, an edge seen at range) and the place
+    *     where it crosses it moves smoothly from scan to scan: such structure's lone returns lie on
+    *     a track, and at a steady sensor velocity the return of scan s lies where two earlier ones
+    *     point, p_b + (p_b - p_a) (s - b) / (b - a), a < b < s. A return that no other rule keeps
+    *     is kept when two lone returns (returns R1, R2, R3 and R5 did not keep) of two of the last P
+    *     scans (R3's persistence span), within L of it, predict it within R(rho), and they moved
+    *     faster than 2 R(rho) per scan. An arc particle stays where it was born, its returns
+    *     wandering by R(rho) each, so it makes no such track; the pace bound also leaves out a
+    *     particle that drifts slowly (the simulated arcs rise about 0.13 m per scan). L = 6 m
+    *     (default) bounds the search; measured on the removed lone returns of the simulated
+    *     flights, L = 1.5, 3 and 6 m save 27, 100 and 135 of 410 real ones and no arc, and on KITTI
+    *     12, 26 and 43 of 230 real ones and 2 of 939 particle returns, before the pace bound
+    *     (docs/accuracy.md).
+    *
+    * A point that is not kept by R1 (with R7's demand, and not vetoed by R4), R2, R3, R5, R6, R8, R9 or R10 is removed. Points with a
     * NaN/Inf coordinate are never kept. Decisions are deterministic (no randomness).
     */
   template <typename PointT>
@@ -227,6 +242,10 @@ namespace arcfilter
         * acts only with R1 on). */
       void setGapSupport (bool on, double steps = 8.0) { gap_support_ = on; gap_steps_ = steps; }
       bool getGapSupport () const { return gap_support_; }
+      /** \brief R10 on/off and L, how far (m) from a return the earlier returns of its track are
+        * looked for (defaults on, 6). */
+      void setTrackSupport (bool on, double reach = 6.0) { track_support_ = on; track_reach_ = reach; }
+      bool getTrackSupport () const { return track_support_; }
       /** \brief R7 on/off, I_weak in intensity units, the least K_w and R_ref in m (defaults on, 1, 3, 0;
         * R_ref = 0: the intensity is range-compensated and I_weak holds at every range).
         */
@@ -260,13 +279,13 @@ namespace arcfilter
 
       /** \brief Why the last call kept or removed each point (diagnostics, tests). */
       enum Reason : std::uint8_t { NonFinite = 0, Supported, Persistent, Confirmed, Vetoed, Revoked, Unsupported, BeyondReach, Adjacent, Weak,
-                                   AcrossRings, AcrossGap };
+                                   AcrossRings, AcrossGap, AlongTrack };
       const std::vector<std::uint8_t> &getLastReasons () const { return reasons_; }
       /** \brief Whether a point with this reason is kept. */
       static bool keeps (std::uint8_t r)
       {
         return r == Supported || r == Persistent || r == Confirmed || r == BeyondReach || r == Adjacent || r == AcrossRings ||
-               r == AcrossGap;
+               r == AcrossGap || r == AlongTrack;
       }
 
       /** \brief R4 counts for world point \a p against the stored past scans. */
@@ -362,6 +381,8 @@ namespace arcfilter
       bool ring_support_ = true;
       bool gap_support_ = true;
       double gap_steps_ = 8.0;
+      bool track_support_ = true;
+      double track_reach_ = 6.0;
       double reach_ = 40.0;
       bool weak_on_ = true, intensity_valid_ = true;
       float weak_intensity_ = 1.f;
@@ -385,6 +406,14 @@ namespace arcfilter
       std::size_t voxel_count_ = 0;
       std::deque<RangeImage> images_;
       std::vector<std::uint8_t> reasons_;
+      // R10: the lone returns (not kept by R1, R2, R3 or R5) of the last P scans, sorted by x.
+      struct TrackPoint
+      {
+        float x, y, z;
+        std::uint32_t scan;
+      };
+      std::vector<TrackPoint> track_, track_scratch_;
+      bool onTrack (const Eigen::Vector3f &q, double tol, std::uint32_t window) const;
       double supportCell () const
       {
         const double ring_cell = ring_support_ ? kappa_ * sensor_.elevation_step * reach_ : 0.0;

@@ -80,6 +80,46 @@ arcfilter::RangeAwareTemporalFilter<PointT>::reset ()
   voxel_slots_.clear ();
   voxel_count_ = 0;
   images_.clear ();
+  track_.clear ();
+}
+
+template <typename PointT> bool
+arcfilter::RangeAwareTemporalFilter<PointT>::onTrack (const Eigen::Vector3f &q, double tol, std::uint32_t window) const
+{
+  const float L = static_cast<float> (track_reach_);
+  const double L2 = track_reach_ * track_reach_, tol2 = tol * tol;
+  auto first = std::lower_bound (track_.begin (), track_.end (), q.x () - L, [] (const TrackPoint &t, float x) { return t.x < x; });
+  // Earlier returns within L of q but farther than tol (an arc's own earlier returns lie within
+  // tol of it: a particle stays where it was born).
+  thread_local std::vector<const TrackPoint *> near;
+  near.clear ();
+  for (auto it = first; it != track_.end () && it->x <= q.x () + L; ++it)
+  {
+    if (it->scan + window < scan_)
+      continue;
+    const double dx = it->x - q.x (), dy = it->y - q.y (), dz = it->z - q.z ();
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    if (d2 <= L2 && d2 > tol2)
+      near.push_back (&*it);
+  }
+  // Two of them from scans a < b that q continues at their pace: q = p_b + (p_b - p_a)(s - b)/(b - a).
+  for (const TrackPoint *a : near)
+    for (const TrackPoint *b : near)
+    {
+      if (!(a->scan < b->scan))
+        continue;
+      // Faster than 2 tol per scan: two returns of one point that stays put (an arc particle)
+      // each wander by up to tol, so a slower pair may be one place seen twice.
+      const double dx = b->x - a->x, dy = b->y - a->y, dz = b->z - a->z;
+      const double gap = static_cast<double> (b->scan - a->scan);
+      if (dx * dx + dy * dy + dz * dz <= 4.0 * tol2 * gap * gap)
+        continue;
+      const double k = static_cast<double> (scan_ - b->scan) / gap;
+      const double ex = b->x + k * dx - q.x (), ey = b->y + k * dy - q.y (), ez = b->z + k * dz - q.z ();
+      if (ex * ex + ey * ey + ez * ez <= tol2)
+        return true;
+    }
+  return false;
 }
 
 template <typename PointT> std::size_t
@@ -628,6 +668,9 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       }
       if (reason == Unsupported && gap_support_ && bridgeable () && acrossGap (index))
         keepInScan (AcrossGap);
+      // R10 last: it searches the lone returns of P scans.
+      if (reason == Unsupported && track_support_ && onTrack (pw, supportRadius ((pw - origin).norm ()), P))
+        reason = AlongTrack;
       if (reason == Unsupported && support == 2)
         reason = Weak;  // diagnostics: R1 alone would have kept it
     }
@@ -676,6 +719,31 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     v.m2[3] += before[1] * after[1];
     v.m2[4] += before[1] * after[2];
     v.m2[5] += before[2] * after[2];
+  }
+
+  // R10's store: this scan's lone returns join, those older than P scans leave.
+  if (track_support_)
+  {
+    track_scratch_.clear ();
+    for (const auto &t : track_)
+      if (t.scan + P > scan_)
+        track_scratch_.push_back (t);
+    const std::size_t old = track_scratch_.size ();
+    for (const auto index : todo)
+    {
+      if (index < 0 || static_cast<std::size_t> (index) >= n)
+        continue;
+      const auto r = reasons_[index];
+      if (r == Unsupported || r == Adjacent || r == Weak || r == AcrossRings || r == AcrossGap || r == AlongTrack)
+      {
+        const PointT &q = (*input_)[index];
+        track_scratch_.push_back ({q.x, q.y, q.z, scan_});
+      }
+    }
+    auto byX = [] (const TrackPoint &a, const TrackPoint &b) { return a.x < b.x; };
+    std::sort (track_scratch_.begin () + old, track_scratch_.end (), byX);
+    std::inplace_merge (track_scratch_.begin (), track_scratch_.begin () + old, track_scratch_.end (), byX);
+    track_.swap (track_scratch_);
   }
 
   // Output.
