@@ -183,8 +183,10 @@ TEST (RangeAwareTemporalFilter, R6ConfirmedStructureSupportsItsNeighbourhood)
     else
       EXPECT_TRUE (kept.empty ());
   }
-  // An unconfirmed neighbour (an arc's own earlier return) supports nothing.
+  // An unconfirmed neighbour (an arc's own earlier return) supports nothing. R10 off: these
+  // returns march 0.6 m per scan along a line, which is a track.
   Filter g;
+  g.setTrackSupport (false);
   for (int s = 0; s < 4; ++s)
   {
     Cloud c;
