@@ -178,7 +178,10 @@ namespace arcfilter
     *     (default) bounds the search; measured on the removed lone returns of the simulated
     *     flights, L = 1.5, 3 and 6 m save 27, 100 and 135 of 410 real ones and no arc, and on KITTI
     *     12, 26 and 43 of 230 real ones and 2 of 939 particle returns, before the pace bound
-    *     (docs/accuracy.md).
+    *     (docs/accuracy.md). Where more than 128 lone returns of those scans lie within L of a
+    *     return (snow, spray, foliage, or R1 switched off), R10 keeps nothing: tracks form there
+    *     by chance, and the pairs cost their count squared (a 10-frame WADS sequence took twice
+    *     as long with a bound of 512).
     *
     * A point that is not kept by R1 (with R7's demand, and not vetoed by R4), R2, R3, R5, R6, R8, R9 or R10 is removed. Points with a
     * NaN/Inf coordinate are never kept. Decisions are deterministic (no randomness).
@@ -413,6 +416,7 @@ namespace arcfilter
         std::uint32_t scan;
       };
       std::vector<TrackPoint> track_, track_scratch_;
+      static constexpr std::size_t kTrackMaxNear = 128;
       bool onTrack (const Eigen::Vector3f &q, double tol, std::uint32_t window) const;
       double supportCell () const
       {

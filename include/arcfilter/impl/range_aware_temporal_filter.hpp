@@ -100,7 +100,13 @@ arcfilter::RangeAwareTemporalFilter<PointT>::onTrack (const Eigen::Vector3f &q, 
     const double dx = it->x - q.x (), dy = it->y - q.y (), dz = it->z - q.z ();
     const double d2 = dx * dx + dy * dy + dz * dz;
     if (d2 <= L2 && d2 > tol2)
+    {
+      // Lone returns this dense (snow, spray, foliage, or R1 switched off) make tracks by chance,
+      // and the pairs below would cost their count squared: R10 keeps nothing there.
+      if (near.size () == kTrackMaxNear)
+        return false;
       near.push_back (&*it);
+    }
   }
   // Two of them from scans a < b that q continues at their pace: q = p_b + (p_b - p_a)(s - b)/(b - a).
   for (const TrackPoint *a : near)
