@@ -416,8 +416,9 @@ namespace arcfilter
         std::uint32_t scan;
       };
       std::vector<TrackPoint> track_, track_scratch_;
+      std::vector<const TrackPoint *> track_near_;  // onTrack's candidates (keeps its allocation)
       static constexpr std::size_t kTrackMaxNear = 128;
-      bool onTrack (const Eigen::Vector3f &q, double tol, std::uint32_t window) const;
+      bool onTrack (const Eigen::Vector3f &q, double tol, std::uint32_t window);
       double supportCell () const
       {
         const double ring_cell = ring_support_ ? kappa_ * sensor_.elevation_step * reach_ : 0.0;

@@ -84,14 +84,14 @@ arcfilter::RangeAwareTemporalFilter<PointT>::reset ()
 }
 
 template <typename PointT> bool
-arcfilter::RangeAwareTemporalFilter<PointT>::onTrack (const Eigen::Vector3f &q, double tol, std::uint32_t window) const
+arcfilter::RangeAwareTemporalFilter<PointT>::onTrack (const Eigen::Vector3f &q, double tol, std::uint32_t window)
 {
   const float L = static_cast<float> (track_reach_);
   const double L2 = track_reach_ * track_reach_, tol2 = tol * tol;
   auto first = std::lower_bound (track_.begin (), track_.end (), q.x () - L, [] (const TrackPoint &t, float x) { return t.x < x; });
   // Earlier returns within L of q but farther than tol (an arc's own earlier returns lie within
   // tol of it: a particle stays where it was born).
-  thread_local std::vector<const TrackPoint *> near;
+  std::vector<const TrackPoint *> &near = track_near_;
   near.clear ();
   for (auto it = first; it != track_.end () && it->x <= q.x () + L; ++it)
   {
