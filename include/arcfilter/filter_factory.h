@@ -32,7 +32,7 @@ namespace arcfilter
     int dsor_k = 5;                        ///< neighbourhood size, the point itself included
     double dsor_std_mul = 0.01;            ///< s
     double dsor_range_mul = 0.05;          ///< r_mul, 1/m
-    // Range-aware temporal filter (ratf): rules R1-R9 of range_aware_temporal_filter.h.
+    // Range-aware temporal filter (ratf): rules R1-R10 of range_aware_temporal_filter.h.
     bool ratf_support = true;              ///< R1 range-aware in-scan support
     bool ratf_persistence = true;          ///< R2 keep points in confirmed voxels
     bool ratf_confirmation = true;         ///< R3 confirm voxels seen >= tau_persist apart
