@@ -629,9 +629,11 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     }
     else
     {
+      // The range and R(rho), the sampling step that R6, R3 across faces and R10 allow.
+      const double rho = (pw - origin).norm (), tol = supportRadius (rho);
       if (confirmation_ && known && oldEnough (*voxel))
         reason = Confirmed;
-      else if ((reach_on_ && (pw - origin).norm () > reach_) || (support = supportOf (index)) == 1)
+      else if ((reach_on_ && rho > reach_) || (support = supportOf (index)) == 1)
       {
         // R5 first: beyond the reach the return is kept whatever its support, and far returns
         // have the widest R(rho), the costliest search.
@@ -647,14 +649,13 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         // R6: a confirmed voxel whose returns lie within r_v of the point (box distance; of the 27
         // voxels around it, those whose cells are that near).
         const double D2 = voxel_ * voxel_;
-        const double tol = supportRadius ((pw - origin).norm ());
         if (voxelNear (pw, D2, [&] (const Voxel &v) { return v.confirmed && boxDistance2 (pw, v) <= D2 && onShape (pw, v, tol); }))
           reason = Adjacent;
       }
       // R8 and R9 are in-scan support: only with R1 on, vetoed by R4 as R1's support is, and not
       // for a return R7 calls weak (it needs a surface within R(rho), not a beam's neighbour).
       auto bridgeable = [&] {
-        return support_ && support != 2 && !(weak && detail::ratfIntensity (p) < weakThreshold ((pw - origin).norm ()));
+        return support_ && support != 2 && !(weak && detail::ratfIntensity (p) < weakThreshold (rho));
       };
       auto keepInScan = [&] (std::uint8_t r) {
         reason = free_space_ && freeSpaceSays (pw, 2, false) ? static_cast<std::uint8_t> (Vetoed) : r;
@@ -667,7 +668,6 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       // within R(rho) of the point: the sampling step a static return wanders by.
       if (reason == Unsupported && confirmation_)
       {
-        const double tol = supportRadius ((pw - origin).norm ());
         const double T2 = tol * tol;
         if (voxelNear (pw, T2, [&] (const Voxel &v) { return oldEnough (v) && boxDistance2 (pw, v) <= T2; }))
           reason = Confirmed;
@@ -675,7 +675,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       if (reason == Unsupported && gap_support_ && bridgeable () && acrossGap (index))
         keepInScan (AcrossGap);
       // R10 last: it searches the lone returns of P scans.
-      if (reason == Unsupported && track_support_ && onTrack (pw, supportRadius ((pw - origin).norm ()), P))
+      if (reason == Unsupported && track_support_ && onTrack (pw, tol, P))
         reason = AlongTrack;
       if (reason == Unsupported && support == 2)
         reason = Weak;  // diagnostics: R1 alone would have kept it
