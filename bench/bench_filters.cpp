@@ -21,6 +21,7 @@
 #include <map>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -177,14 +178,21 @@ namespace
     return std::chrono::duration<double, std::milli> (Clock::now () - t0).count ();
   }
 
+  // Median (upper of the two middle ones) and maximum of a non-empty set; reorders it.
+  std::pair<double, double>
+  medianAndMax (std::vector<double> &v)
+  {
+    const double mx = *std::max_element (v.begin (), v.end ());
+    std::nth_element (v.begin (), v.begin () + v.size () / 2, v.end ());
+    return {v[v.size () / 2], mx};
+  }
+
   void
   tailCounters (benchmark::State &state, std::vector<double> &times)
   {
     if (times.empty ())
       return;
-    const double mx = *std::max_element (times.begin (), times.end ());
-    std::nth_element (times.begin (), times.begin () + times.size () / 2, times.end ());
-    const double med = times[times.size () / 2];
+    const auto [med, mx] = medianAndMax (times);
     state.counters["iter_median_ms"] = med;
     state.counters["iter_max_ms"] = mx;
     state.counters["max_over_median"] = mx / med;
@@ -306,9 +314,8 @@ namespace
       batches.push_back (times[b] + times[b + 1]);
     if (!batches.empty ())
     {
-      const double mx = *std::max_element (batches.begin (), batches.end ());
-      std::nth_element (batches.begin (), batches.begin () + batches.size () / 2, batches.end ());
-      state.counters["batch_max_over_median"] = mx / batches[batches.size () / 2];
+      const auto [med, mx] = medianAndMax (batches);
+      state.counters["batch_max_over_median"] = mx / med;
     }
     tailCounters (state, times);
   }
