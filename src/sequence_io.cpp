@@ -533,7 +533,7 @@ namespace arcfilter
 
   void
   writePcdBinary (const std::string &path, const pcl::PCLPointCloud2 &cloud, const Eigen::Vector4f &origin,
-                  const Eigen::Quaternionf &orientation, std::vector<char> *buffer)
+                  const Eigen::Quaternionf &orientation, std::vector<char> *buffer, const pcl::Indices *points)
   {
     std::vector<const pcl::PCLPointField *> fields;
     std::size_t packed = 0;
@@ -566,27 +566,61 @@ namespace arcfilter
       h << ' ' << std::max<std::uint32_t> (f->count, 1);
       packed += typeSize (f->datatype) * std::max<std::uint32_t> (f->count, 1);
     }
-    const std::uint64_t n = static_cast<std::uint64_t> (cloud.width) * cloud.height;
+    const std::uint64_t total = static_cast<std::uint64_t> (cloud.width) * cloud.height;
+    const std::uint64_t n = points ? points->size () : total;
     char vp[256];
     std::snprintf (vp, sizeof vp, "%.9g %.9g %.9g %.9g %.9g %.9g %.9g", origin[0], origin[1], origin[2],
                    orientation.w (), orientation.x (), orientation.y (), orientation.z ());
     h << "\nWIDTH " << n << "\nHEIGHT 1\nVIEWPOINT " << vp << "\nPOINTS " << n << "\nDATA binary\n";
+    // The fields as spans of bytes: fields that follow each other in the point are one span, so a
+    // point read from a file (no padding) is a single span, and consecutive points one copy.
+    struct Span
+    {
+      std::size_t offset, bytes;
+    };
+    std::vector<Span> spans;
+    for (const auto *f : fields)
+    {
+      const std::size_t bytes = typeSize (f->datatype) * std::max<std::uint32_t> (f->count, 1);
+      if (!spans.empty () && spans.back ().offset + spans.back ().bytes == f->offset)
+        spans.back ().bytes += bytes;
+      else
+        spans.push_back ({f->offset, bytes});
+    }
+    const bool whole = spans.size () == 1 && spans[0].offset == 0 && spans[0].bytes == cloud.point_step &&
+                       (cloud.height <= 1 || cloud.row_step == static_cast<std::uint64_t> (cloud.width) * cloud.point_step);
+    auto source = [&] (std::uint64_t i) {
+      const std::uint64_t row = cloud.width ? i / cloud.width : 0, col = cloud.width ? i % cloud.width : 0;
+      return cloud.data.data () + row * cloud.row_step + col * cloud.point_step;
+    };
     std::vector<char> own;
     std::vector<char> &data = buffer ? *buffer : own;
     data.resize (static_cast<std::size_t> (n * packed));
-    std::size_t k = 0;
-    for (std::uint32_t row = 0; row < cloud.height; ++row)
-      for (std::uint32_t col = 0; col < cloud.width; ++col)
+    char *dst = data.data ();
+    for (std::uint64_t j = 0; j < n;)
+    {
+      const std::uint64_t i = points ? static_cast<std::uint64_t> ((*points)[j]) : j;
+      if ((points && (*points)[j] < 0) || i >= total)
+        throw std::runtime_error (path + ": point index " + std::to_string ((points ? (*points)[j] : 0)) +
+                                  " outside the cloud");
+      if (whole)
       {
-        const std::uint8_t *src = cloud.data.data () + static_cast<std::size_t> (row) * cloud.row_step +
-                                  static_cast<std::size_t> (col) * cloud.point_step;
-        for (const auto *f : fields)
-        {
-          const std::size_t bytes = typeSize (f->datatype) * std::max<std::uint32_t> (f->count, 1);
-          std::memcpy (data.data () + k, src + f->offset, bytes);
-          k += bytes;
-        }
+        std::uint64_t run = 1;  // points i, i + 1, ... written in a row
+        while (j + run < n && (!points || static_cast<std::uint64_t> ((*points)[j + run]) == i + run) && i + run < total)
+          ++run;
+        std::memcpy (dst, source (i), static_cast<std::size_t> (run * packed));
+        dst += run * packed;
+        j += run;
+        continue;
       }
+      const std::uint8_t *src = source (i);
+      for (const auto &sp : spans)
+      {
+        std::memcpy (dst, src + sp.offset, sp.bytes);
+        dst += sp.bytes;
+      }
+      ++j;
+    }
     std::ofstream out (path, std::ios::binary | std::ios::trunc);
     if (!out)
       throw std::runtime_error (path + ": cannot create file: " + std::strerror (errno));
@@ -617,30 +651,12 @@ namespace arcfilter
   fs::path
   PcdSequenceWriter::write (const Scan &scan, const pcl::Indices &kept)
   {
-    const auto &in = *scan.blob;
-    pcl::PCLPointCloud2 &out = out_;
-    out.header = in.header;
-    out.fields = in.fields;
-    out.point_step = in.point_step;
-    out.is_bigendian = in.is_bigendian;
-    out.height = 1;
-    out.width = static_cast<std::uint32_t> (kept.size ());
-    out.row_step = out.point_step * out.width;
-    out.is_dense = true;
-    out.data.resize (static_cast<std::size_t> (out.row_step));
-    for (std::size_t j = 0; j < kept.size (); ++j)
-    {
-      const std::size_t idx = static_cast<std::size_t> (kept[j]);
-      const std::size_t row = in.width ? idx / in.width : 0, col = in.width ? idx % in.width : 0;
-      std::memcpy (out.data.data () + j * out.point_step,
-                   in.data.data () + row * in.row_step + col * in.point_step, in.point_step);
-    }
     const fs::path target = dir_ / scan.path.filename ();
     const fs::path tmp = dir_ / ("." + scan.path.filename ().string () + ".tmp-" + std::to_string (::getpid ()));
     std::error_code ec;
     try
     {
-      writePcdBinary (tmp.string (), out, scan.viewpoint_origin, scan.viewpoint_orientation, &packed_);
+      writePcdBinary (tmp.string (), *scan.blob, scan.viewpoint_origin, scan.viewpoint_orientation, &packed_, &kept);
     }
     catch (const std::runtime_error &)
     {

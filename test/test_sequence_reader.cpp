@@ -312,6 +312,54 @@ TEST (PcdSequenceWriter, KeepsEveryFieldAndTheViewpoint)
   EXPECT_THROW (arcfilter::PcdSequenceWriter (d.path / "afile"), InputError);
 }
 
+TEST (PcdSequenceWriter, WritesTheKeptPointsInOrderAcrossRunsAndGaps)
+{
+  // Runs of consecutive points are copied at once when the file's fields have no padding; gaps,
+  // a repeated and an out-of-order index, ASCII input and a padded layout must come out as
+  // PCL reads them point by point.
+  TempDir d;
+  pcl::PointCloud<arcfilter::PointXYZIL> c;
+  for (int i = 0; i < 40; ++i)
+    c.push_back ({static_cast<float> (i), 2.f * i, -3.f * i, 0.25f * i, static_cast<std::uint32_t> (i % 3)});
+  const pcl::Indices kept = {0, 1, 2, 3, 7, 8, 20, 21, 22, 5, 5, 39};
+  auto expectKept = [&] (const fs::path &file) {
+    pcl::PointCloud<arcfilter::PointXYZIL> back;
+    ASSERT_EQ (pcl::io::loadPCDFile (file.string (), back), 0);
+    ASSERT_EQ (back.size (), kept.size ());
+    for (std::size_t j = 0; j < kept.size (); ++j)
+    {
+      const auto &a = back[j], &b = c[static_cast<std::size_t> (kept[j])];
+      EXPECT_EQ (a.x, b.x);
+      EXPECT_EQ (a.y, b.y);
+      EXPECT_EQ (a.z, b.z);
+      EXPECT_EQ (a.intensity, b.intensity);
+      EXPECT_EQ (a.label, b.label);
+    }
+  };
+  arcfilter::PcdSequenceWriter w (d.path / "out");
+  pcl::io::savePCDFileBinary ((d.path / "bin.pcd").string (), c);
+  pcl::io::savePCDFileASCII ((d.path / "ascii.pcd").string (), c);
+  for (const char *name : {"bin.pcd", "ascii.pcd"})
+  {
+    Scan s;
+    SequenceReader::readFile (d.path / name, s);
+    w.write (s, kept);
+    SCOPED_TRACE (name);
+    expectKept (d.path / "out" / name);
+  }
+  // A typed cloud's blob keeps its alignment padding (x y z at 0-11, intensity at 16).
+  pcl::PCLPointCloud2 padded;
+  pcl::toPCLPointCloud2 (c, padded);
+  ASSERT_GT (padded.point_step, 20u);
+  arcfilter::writePcdBinary ((d.path / "padded.pcd").string (), padded, c.sensor_origin_, c.sensor_orientation_,
+                             nullptr, &kept);
+  expectKept (d.path / "padded.pcd");
+  const pcl::Indices outside = {0, 40};
+  EXPECT_THROW (arcfilter::writePcdBinary ((d.path / "bad.pcd").string (), padded, c.sensor_origin_,
+                                           c.sensor_orientation_, nullptr, &outside),
+                std::runtime_error);
+}
+
 TEST (ScanPrefetcher, SameItemsInTheSameOrderReadAheadOrNot)
 {
   using arcfilter::ScanPrefetcher;

@@ -16,10 +16,11 @@ namespace arcfilter
     * precision (PCL's own writer keeps 6 significant digits: ~1e-4 m off at 100 m).
     * Not atomic by itself. \throws std::runtime_error "PATH: problem" when the write fails.
     * \a buffer, if given, holds the packed points and keeps its memory for the next call.
+    * \a points, if given, are the points written, in their order (indices into \a cloud).
     */
   void writePcdBinary (const std::string &path, const pcl::PCLPointCloud2 &cloud,
                        const Eigen::Vector4f &origin, const Eigen::Quaternionf &orientation,
-                       std::vector<char> *buffer = nullptr);
+                       std::vector<char> *buffer = nullptr, const pcl::Indices *points = nullptr);
 
   /** \brief writePcdBinary for a typed cloud, with its sensor_origin_ / sensor_orientation_. */
   template <typename PointT> void
@@ -53,7 +54,6 @@ namespace arcfilter
 
     private:
       std::filesystem::path dir_;
-      pcl::PCLPointCloud2 out_;     // the kept points, as read
-      std::vector<char> packed_;    // the same, packed for the file
+      std::vector<char> packed_;  // the kept points, packed for the file
   };
 }
