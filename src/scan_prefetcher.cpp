@@ -178,14 +178,16 @@ namespace arcfilter
         return false;
       if (claim_ >= end_ || claim_ >= deliver_ + depth_)
       {
-        // Nothing to read: prepare the oldest scan read without it. next() does not hand a slot
-        // over while it is being prepared, so the slot stays put.
+        // Nothing to read: prepare the newest scan read without it. The oldest is the one next()
+        // hands over soonest, and a next() that finds it being prepared waits: measured, that
+        // left the filtering thread idle a sixth of the time. next() does not hand a slot over
+        // while it is being prepared, so the slot stays put.
         if (!prepare_)
           return false;
-        for (auto &slot : slots_)
-          if (slot.item && !slot.preparing && slot.item->kind == Item::Kind::Scan && !slot.item->prepared)
+        for (auto it = slots_.rbegin (); it != slots_.rend (); ++it)
+          if (it->item && !it->preparing && it->item->kind == Item::Kind::Scan && !it->item->prepared)
           {
-            todo = &slot;
+            todo = &*it;
             break;
           }
         if (!todo)

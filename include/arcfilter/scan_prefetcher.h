@@ -61,7 +61,7 @@ namespace arcfilter
       Item next ();
 
       /** \brief With threads = 0: read one scan ahead if there is room, else run prepare on the
-        * oldest scan read ahead without it (a scan handed over unprepared is left to its user);
+        * newest scan read ahead without it (a scan handed over unprepared is left to its user);
         * false when there was nothing to do. One thread at a time.
         */
       bool readAhead ();
