@@ -62,9 +62,10 @@ def main():
                                                                      os.path.join(d, "map.bt")],
             "map only (+ metrics)": lambda d: ["--map", os.path.join(d, "map.bt")],
         }
-        rows = []
+        rows, ceilings = [], []
         for name, extra in setups.items():
             times = {1: [], 2: []}
+            pair = []
             for rep in range(a.reps):
                 for t in (1, 2):
                     d = os.path.join(work, f"run{t}")
@@ -75,6 +76,19 @@ def main():
                     w, pw, cpu = times[t][-1]
                     print(f"{name}: rep {rep + 1}/{a.reps} threads {t}: {w:.3f} s (pipeline {pw:.3f} s, CPU {cpu:.3f} s)",
                           file=sys.stderr)
+                # What the machine gives two busy cores: two one-thread runs at once. Half their
+                # wall time is what --threads 2 would take if it lost nothing to splitting the work.
+                procs, t0 = [], time.perf_counter()
+                for k in range(2):
+                    d = os.path.join(work, f"pair{k}")
+                    shutil.rmtree(d, ignore_errors=True)
+                    os.makedirs(d)
+                    procs.append(subprocess.Popen([flt, raw, "-q", "--threads", "1", "--metrics", os.path.join(d, "m.json")] +
+                                                  extra(d), stdout=subprocess.DEVNULL))
+                if any(p.wait() for p in procs):
+                    sys.exit("threads_speedup.py: pcd_filter failed")
+                pair.append(time.perf_counter() - t0)
+                print(f"{name}: rep {rep + 1}/{a.reps} two 1-thread runs at once: {pair[-1]:.3f} s", file=sys.stderr)
             d1, d2 = os.path.join(work, "run1"), os.path.join(work, "run2")
             # The filtered scans and the map; the metrics hold timings and differ by nature.
             identical = filecmp.cmp(os.path.join(d1, "map.bt"), os.path.join(d2, "map.bt"), shallow=False)
@@ -86,6 +100,9 @@ def main():
             rows.append((name, med(1, 0), med(2, 0), statistics.median(ratios), min(ratios), max(ratios),
                          med(1, 1), med(2, 1), statistics.median(pratios), min(pratios), max(pratios),
                          med(1, 2), med(2, 2), identical))
+            ceil = [p / 2 / y[0] for p, y in zip(pair, times[2])]
+            ceilings.append((name, statistics.median(pair), statistics.median(ceil), min(ceil), max(ceil),
+                             statistics.median(2 * x[0] / p for x, p in zip(times[1], pair))))
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
@@ -112,6 +129,18 @@ def main():
     for name, w1, w2, r, lo, hi, p1, p2, pr, plo, phi, c1, c2, same in rows:
         lines.append(f"| {name} | {w1:.3f} / {w2:.3f} | {r:.2f}x ({lo:.2f}-{hi:.2f}) | {p1:.3f} / {p2:.3f} | "
                      f"{pr:.2f}x ({plo:.2f}-{phi:.2f}) | {c1:.3f} / {c2:.3f} | {'yes' if same else 'NO'} |")
+    lines += [
+        "",
+        "**What the machine allows.** Each rep also times two `--threads 1` runs started together. Half",
+        "their wall time is the ideal for `--threads 2`: both cores busy, nothing lost to splitting the",
+        "work. The hardware's own speed-up is twice the solo run over the pair's wall time; the",
+        "efficiency is that ideal over the `--threads 2` run's time (per rep, then the median).",
+        "",
+        "| set-up | two 1-thread runs at once (s) | hardware speed-up, median | --threads 2 efficiency, median (range) |",
+        "| --- | --- | --- | --- |",
+    ]
+    for name, p, e, lo, hi, hw in ceilings:
+        lines.append(f"| {name} | {p:.3f} | {hw:.2f}x | {e:.2f} ({lo:.2f}-{hi:.2f}) |")
     lines.append("")
     with open(a.out, "w") as f:
         f.write("\n".join(lines))

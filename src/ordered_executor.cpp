@@ -76,14 +76,41 @@ namespace arcfilter
     }
 
     void
-    OrderedExecutor::setIdleWork (std::function<bool ()> work)
+    OrderedExecutor::setIdleWork (std::function<bool ()> urgent, std::function<bool ()> spare)
     {
       {
         std::lock_guard<std::mutex> lock (m_);
-        idle_ = std::move (work);
+        urgent_ = std::move (urgent);
+        spare_ = std::move (spare);
         poked_ = true;  // the thread may already be asleep, waiting for a job
       }
       changed_.notify_all ();
+    }
+
+    bool
+    OrderedExecutor::runIdle (std::unique_lock<std::mutex> &lock, std::function<bool ()> &fn)
+    {
+      if (!fn)
+        return false;
+      // A poke while it runs leaves poked_ set, so the wait after it cannot miss one.
+      poked_ = false;
+      lock.unlock ();
+      bool did = false;
+      try
+      {
+        did = fn ();  // only this thread changes urgent_ and spare_ after the first post()
+      }
+      catch (...)
+      {
+        lock.lock ();
+        error_ = std::current_exception ();  // reported by the next post() or drain()
+        urgent_ = nullptr;
+        spare_ = nullptr;
+        changed_.notify_all ();
+        return true;
+      }
+      lock.lock ();
+      return did;
     }
 
     void
@@ -94,57 +121,36 @@ namespace arcfilter
       {
         if (stop_)
           return;
-        if (idle_ && queue_.size () + 1 < depth_)
+        if (runIdle (lock, urgent_) || stop_)
+          continue;
+        if (!queue_.empty ())
         {
-          // Room left for the poster: the idle work first. A poke after it found nothing to do
-          // leaves poked_ set, so the wait below cannot miss it.
-          poked_ = false;
+          std::function<void ()> job = std::move (queue_.front ());
+          queue_.pop_front ();
+          busy_ = true;
           lock.unlock ();
-          bool did = false;
+          std::exception_ptr error;
           try
           {
-            did = idle_ ();
+            job ();
           }
           catch (...)
           {
-            lock.lock ();
-            error_ = std::current_exception ();  // reported by the next post() or drain()
-            idle_ = nullptr;
-            changed_.notify_all ();
-            continue;
+            error = std::current_exception ();
           }
           lock.lock ();
-          if (did)
-            continue;
-          changed_.wait (lock, [this] { return stop_ || !queue_.empty () || poked_; });
+          busy_ = false;
+          if (error)
+          {
+            error_ = error;
+            queue_.clear ();  // nothing after the failing job runs
+          }
+          changed_.notify_all ();
+          continue;
         }
-        else
-          changed_.wait (lock, [this] { return stop_ || !queue_.empty () || (idle_ && poked_); });
-        if (stop_)
-          return;
-        if (queue_.empty ())
-          continue;  // poked: look for idle work again
-        std::function<void ()> job = std::move (queue_.front ());
-        queue_.pop_front ();
-        busy_ = true;
-        lock.unlock ();
-        std::exception_ptr error;
-        try
-        {
-          job ();
-        }
-        catch (...)
-        {
-          error = std::current_exception ();
-        }
-        lock.lock ();
-        busy_ = false;
-        if (error)
-        {
-          error_ = error;
-          queue_.clear ();  // nothing after the failing job runs
-        }
-        changed_.notify_all ();
+        if (runIdle (lock, spare_))
+          continue;
+        changed_.wait (lock, [this] { return stop_ || !queue_.empty () || ((urgent_ || spare_) && poked_); });
       }
     }
   }

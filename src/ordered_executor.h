@@ -30,10 +30,11 @@ namespace arcfilter
         void post (std::function<void ()> job);
         /** Wait until every posted job has run; rethrows the first job error. */
         void drain ();
-        /** Background only, before the first post(): \a work runs on the thread between jobs and
-          * returns whether it did anything. Jobs go first only when the queue is nearly full, so
-          * the thread's spare time goes to \a work (the pipeline's read-ahead). */
-        void setIdleWork (std::function<bool ()> work);
+        /** Background only, before the first post(): work for the thread between jobs, each
+          * returning whether it did anything. \a urgent goes before the queued jobs, \a spare
+          * after them: the pipeline reads the next scans before it applies effects, and reads
+          * further ahead and prepares with what time is left. Either may be empty. */
+        void setIdleWork (std::function<bool ()> urgent, std::function<bool ()> spare);
         /** There may be idle work again: wake the thread if it sleeps. */
         void poke ();
 
@@ -48,7 +49,9 @@ namespace arcfilter
         bool busy_ = false, stop_ = false;
         bool failed_once_ = false;  // a job's error was rethrown: later jobs are dropped
         bool poked_ = false;
-        std::function<bool ()> idle_;
+        std::function<bool ()> urgent_, spare_;
+        // Run idle work \a fn (lock held on entry and exit): whether it did anything (or threw).
+        bool runIdle (std::unique_lock<std::mutex> &lock, std::function<bool ()> &fn);
         std::exception_ptr error_;
         std::thread thread_;
     };

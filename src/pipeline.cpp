@@ -37,7 +37,7 @@ namespace arcfilter
   namespace
   {
     // Scans in flight with threads: read ahead of the filter, and filtered ahead of their effects.
-    constexpr std::size_t kReadAhead = 4, kEffectsAhead = 8;
+    constexpr std::size_t kReadAhead = 3, kEffectsAhead = 4;
   }
 
   // ---------------------------------------------------------------- StageTimer
@@ -376,7 +376,9 @@ namespace arcfilter
       m.wall_s = std::chrono::duration<double> (Clock::now () - t_run).count ();
     };
 
-    pcl::Indices kept;
+    // A scan's kept indices travel with its effects; pooled, a KITTI scan's 0.5 MB is not
+    // allocated per scan on one thread and freed on the other.
+    auto kept_pool = detail::RecyclingPool<pcl::Indices>::create ();
     std::string last_fields;
     const std::size_t total = reader.size ();
     // With threads, what ratf derives from a scan alone (half its time) is made off the filtering
@@ -402,7 +404,10 @@ namespace arcfilter
     detail::OrderedExecutor effects (prefetch, kEffectsAhead);
     if (driven)
     {
-      effects.setIdleWork ([&source] { return source.readAhead (); });
+      // Two scans read ahead keep the filtering thread fed; effects next, so that their buffers
+      // come back soon (a KITTI scan in flight is about 10 MB, and each new one page faults);
+      // then reading further ahead and preparing.
+      effects.setIdleWork ([&source] { return source.readAhead (2); }, [&source] { return source.readAhead (); });
       source.setOnRoom ([&effects] { effects.poke (); });
     }
     try
@@ -453,6 +458,8 @@ namespace arcfilter
         io_ms += msBetween (t_read, Clock::now ());
 
         const auto world = item.world;
+        const std::shared_ptr<pcl::Indices> kept_ptr = kept_pool->take ();
+        pcl::Indices &kept = *kept_ptr;
         const auto t_filter = Clock::now ();
         if (filter)
         {
@@ -482,7 +489,7 @@ namespace arcfilter
         // What this scan releases: itself (streaming) or, in batch mode, the held batch.
         std::vector<std::shared_ptr<const Scan> > out_scans;
         std::vector<pcl::PointCloud<PointXYZIL>::Ptr> out_worlds;
-        std::vector<pcl::Indices> out_kept;
+        std::vector<std::shared_ptr<const pcl::Indices> > out_kept;
         if (batch)
         {
           held.push_back (scan);
@@ -494,7 +501,7 @@ namespace arcfilter
             {
               out_scans.push_back (held[j]);
               out_worlds.push_back (held_world[j]);
-              out_kept.push_back (rel[j]);
+              out_kept.push_back (std::make_shared<const pcl::Indices> (rel[j]));
             }
             held.clear ();
             held_world.clear ();
@@ -504,7 +511,7 @@ namespace arcfilter
         {
           out_scans.push_back (scan);
           out_worlds.push_back (world);
-          out_kept.push_back (kept);
+          out_kept.push_back (kept_ptr);
         }
 
         effects.post ([&, scan, world, filter_ms, tprf_ms, position = item.position, out_scans = std::move (out_scans),
@@ -523,10 +530,10 @@ namespace arcfilter
             m.timer.add (Stage::NeighbourSearch, filter_ms);
           m.timer.add (Stage::TotalIteration, filter_ms);
           for (std::size_t j = 0; j < out_scans.size (); ++j)
-            emit (*out_scans[j], *out_worlds[j], out_kept[j]);
+            emit (*out_scans[j], *out_worlds[j], *out_kept[j]);
           if (report)
             report (m.scans, scan->path.filename ().string (), world->size (),
-                    batch ? -1 : static_cast<long long> (out_kept.front ().size ()), m.timer.current ());
+                    batch ? -1 : static_cast<long long> (out_kept.front ()->size ()), m.timer.current ());
           m.timer.endScan ();
           ++m.scans;
           if (cfg.map_every > 0 && m.scans % cfg.map_every == 0 && !cfg.map_path.empty ())

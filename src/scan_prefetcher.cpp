@@ -170,14 +170,28 @@ namespace arcfilter
   bool
   ScanPrefetcher::readAhead ()
   {
+    return readAhead (depth_, true);
+  }
+
+  bool
+  ScanPrefetcher::readAhead (std::size_t upto)
+  {
+    return readAhead (upto, false);
+  }
+
+  bool
+  ScanPrefetcher::readAhead (std::size_t upto, bool or_prepare)
+  {
     std::size_t i;
     Slot *todo = nullptr;
     {
       std::lock_guard<std::mutex> lock (m_);
       if (!driven_ || stop_)
         return false;
-      if (claim_ >= end_ || claim_ >= deliver_ + depth_)
+      if (claim_ >= end_ || claim_ >= deliver_ + std::min (upto, depth_))
       {
+        if (!or_prepare)
+          return false;
         // Nothing to read: prepare the newest scan read without it. The oldest is the one next()
         // hands over soonest, and a next() that finds it being prepared waits: measured, that
         // left the filtering thread idle a sixth of the time. next() does not hand a slot over

@@ -65,6 +65,10 @@ namespace arcfilter
         * false when there was nothing to do. One thread at a time.
         */
       bool readAhead ();
+      /** \brief With threads = 0: read one scan ahead if fewer than \a upto (and the depth) are;
+        * no prepare. False when there was nothing to do. One thread at a time, as readAhead().
+        */
+      bool readAhead (std::size_t upto);
       /** \brief With threads = 0: called (outside any lock) each time next() makes room. */
       void setOnRoom (std::function<void ()> on_room) { on_room_ = std::move (on_room); }
 
@@ -75,6 +79,7 @@ namespace arcfilter
       Item readAt (std::size_t i, std::string &buffer, bool &last);
       // Read the claimed scan i into its slot.
       void readClaimed (std::size_t i, std::string &buffer);
+      bool readAhead (std::size_t upto, bool or_prepare);
       void run ();
 
       SequenceReader &reader_;
