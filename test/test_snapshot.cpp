@@ -22,6 +22,7 @@
 #include <octomap/OcTree.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
+#include <fcntl.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -553,6 +554,45 @@ TEST_F (SnapshotTest, XvfbGuardStartsAndStops)
     EXPECT_FALSE (guard.active ());
   }
   ::unsetenv ("DISPLAY");
+}
+
+TEST_F (SnapshotTest, XvfbGuardSkipsADisplayTaken)
+{
+  // Another server on the display this process tries first: the guard moves on to its next.
+  using arcfilter::render::XvfbGuard;
+  const std::string first = ":" + std::to_string (XvfbGuard::displayCandidate (0));
+  const std::string exe = XvfbGuard::findXvfb ();
+  ASSERT_FALSE (exe.empty ());
+  const pid_t other = ::fork ();
+  if (other == 0)
+  {
+    const int null_fd = ::open ("/dev/null", O_WRONLY);
+    ::dup2 (null_fd, 1);
+    ::dup2 (null_fd, 2);
+    ::execl (exe.c_str (), exe.c_str (), first.c_str (), "-nolisten", "tcp", static_cast<char *> (nullptr));
+    ::_exit (127);
+  }
+  ASSERT_GT (other, 0);
+  struct Reap
+  {
+    pid_t pid;
+    ~Reap ()
+    {
+      ::kill (pid, SIGTERM);
+      ::waitpid (pid, nullptr, 0);
+    }
+  } reap{other};
+  for (int i = 0; i < 400 && !XvfbGuard::displayReachable (first); ++i)
+    ::usleep (10000);
+  ASSERT_TRUE (XvfbGuard::displayReachable (first)) << "the other server did not come up";
+  {
+    XvfbGuard guard (320, 240);
+    ASSERT_TRUE (guard.active ());
+    EXPECT_NE (guard.display (), first);
+    EXPECT_EQ (guard.display (), ":" + std::to_string (XvfbGuard::displayCandidate (1)));
+    EXPECT_TRUE (XvfbGuard::displayReachable (guard.display ()));
+  }
+  EXPECT_EQ (std::getenv ("DISPLAY"), nullptr);
 }
 
 namespace

@@ -169,6 +169,19 @@ namespace arcfilter
             lines.push_back (line);
           start = end + 1;
         }
+        // "Fatal server error:" puts its reason on the next line, after an "(EE) " tag.
+        for (std::size_t k = lines.size (); k-- > 0;)
+          if (lines[k].find ("Fatal server error") != std::string::npos && k + 1 < lines.size ())
+          {
+            std::string reason = lines[k + 1];
+            if (reason.rfind ("(EE) ", 0) == 0)
+              reason = reason.substr (5);
+            const std::size_t tag = reason.find ("(EE)");
+            if (tag != std::string::npos)
+              reason.erase (tag);
+            if (reason.find_first_not_of (" \t\r") != std::string::npos)
+              return "Fatal server error: " + reason;
+          }
         for (auto it = lines.rbegin (); it != lines.rend (); ++it)
           if (it->find ("Fatal") != std::string::npos || it->find ("rror") != std::string::npos)
             return *it;
@@ -258,16 +271,10 @@ namespace arcfilter
       return connectUnix (sock, false) || connectUnix (sock, true);
     }
 
-    XvfbGuard::XvfbGuard (int width, int height, bool force)
+    bool
+    XvfbGuard::tryStart (const std::string &exe, int width, int height, int display, std::string &number,
+                         std::string &why)
     {
-      if (haveDisplay () && !force)
-        return;
-      if (g_xvfb_pid.load () > 0)
-        return;   // this process already runs one (an outer guard): DISPLAY points at it
-      const std::string exe = findXvfb ();
-      if (exe.empty ())
-        throw RenderError ("Xvfb not found; install the 'xvfb' package (or set DISPLAY)");
-
       int ready[2];
       if (::pipe2 (ready, O_CLOEXEC) != 0)
         throw RenderError (std::string ("cannot start Xvfb: pipe: ") + std::strerror (errno));
@@ -280,8 +287,8 @@ namespace arcfilter
       const std::string screen = std::to_string (std::max (width, 1024) + 16) + "x" +
                                  std::to_string (std::max (height, 768) + 16) + "x24";
       const std::string fd_arg = std::to_string (ready[1]);
-      std::vector<std::string> args = {exe, "-displayfd", fd_arg, "-screen", "0", screen,
-                                       "-nolisten", "tcp"};
+      std::vector<std::string> args = {exe, ":" + std::to_string (display), "-displayfd", fd_arg, "-screen", "0",
+                                       screen, "-nolisten", "tcp"};
       std::vector<char *> argv;
       for (auto &a : args)
         argv.push_back (a.data ());
@@ -330,7 +337,7 @@ namespace arcfilter
         ::close (null_fd);
 
       // Xvfb writes "N\n" to the pipe once it accepts connections; EOF means it died.
-      std::string number;
+      number.clear ();
       bool done = false;
       const double until = nowSeconds () + 20.0;
       while (!done)
@@ -361,14 +368,48 @@ namespace arcfilter
       ::close (ready[0]);
       if (!done || number.empty ())
       {
-        std::string why = log_fd >= 0 ? lastLineOf (log_fd) : std::string ("no message");
+        why = log_fd >= 0 ? lastLineOf (log_fd) : std::string ("no message");
         stop ();
         if (log_fd >= 0)
           ::close (log_fd);
-        throw RenderError ("Xvfb failed to start: " + why);
+        return false;
       }
       if (log_fd >= 0)
         ::close (log_fd);
+      return true;
+    }
+
+    int
+    XvfbGuard::displayCandidate (int attempt)
+    {
+      return 100 + static_cast<int> ((static_cast<unsigned> (::getpid ()) * 31u + 7919u * static_cast<unsigned> (attempt)) % 30000u);
+    }
+
+    XvfbGuard::XvfbGuard (int width, int height, bool force)
+    {
+      if (haveDisplay () && !force)
+        return;
+      if (g_xvfb_pid.load () > 0)
+        return;   // this process already runs one (an outer guard): DISPLAY points at it
+      const std::string exe = findXvfb ();
+      if (exe.empty ())
+        throw RenderError ("Xvfb not found; install the 'xvfb' package (or set DISPLAY)");
+
+      // A display number of this process's own, not the lowest free one (-displayfd's choice): a
+      // server that another process is just shutting down on the lowest number still removes its
+      // socket after giving up the lock, so a new server there could lose its socket and every
+      // client its connection ("bad X server connection"). A number taken is skipped.
+      std::string number;
+      for (int attempt = 0;; ++attempt)
+      {
+        const int candidate = displayCandidate (attempt);
+        std::string why;
+        if (tryStart (exe, width, height, candidate, number, why))
+          break;
+        const bool taken = why.find ("already active") != std::string::npos || why.find ("listening sockets") != std::string::npos;
+        if (attempt >= 8 || !taken)
+          throw RenderError ("Xvfb failed to start: " + why);
+      }
       display_number_ = std::stoi (number);
 
       const char *old = std::getenv ("DISPLAY");

@@ -50,7 +50,14 @@ namespace arcfilter
           */
         static bool displayReachable (const std::string &display);
 
+        /** \brief The display number this process tries at \a attempt (0, 1, ...): its own,
+          * from its pid, so that concurrent processes do not race for the lowest free one. */
+        static int displayCandidate (int attempt);
+
       private:
+        // Start Xvfb on :display; false with \a why (its last words) when it did not come up.
+        bool tryStart (const std::string &exe, int width, int height, int display, std::string &number,
+                       std::string &why);
         pid_t pid_ = -1;
         int display_number_ = -1;
         bool had_display_ = false;
