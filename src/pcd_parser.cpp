@@ -1,4 +1,5 @@
 #include <arcfilter/pcd_parser.h>
+#include <arcfilter/impl/grow.hpp>
 
 #include <cerrno>
 #include <cmath>
@@ -272,6 +273,7 @@ namespace arcfilter
     {
       if (avail < total)
         fail ("truncated binary data: " + std::to_string (avail) + " of " + std::to_string (total) + " bytes");
+      detail::reserveWithRoom (cloud.data, total);
       cloud.data.assign (bytes.begin () + static_cast<std::ptrdiff_t> (pos),
                          bytes.begin () + static_cast<std::ptrdiff_t> (pos + total));
     }
@@ -297,6 +299,7 @@ namespace arcfilter
           fail ("corrupt compressed block");
       }
       // binary_compressed stores each field for all points, one field after another.
+      detail::reserveWithRoom (cloud.data, total);
       cloud.data.resize (total);
       std::size_t src = 0;
       for (const auto &f : cloud.fields)
@@ -317,6 +320,7 @@ namespace arcfilter
         values += f.count;
       if (total > (64u << 20) && n * values * 2 > avail + 1)
         fail ("truncated ascii data: " + std::to_string (avail) + " bytes cannot hold " + std::to_string (n) + " points");
+      detail::reserveWithRoom (cloud.data, total);
       cloud.data.assign (total, 0);
       std::size_t p = pos;
       for (std::size_t i = 0; i < n; ++i)

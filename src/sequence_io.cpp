@@ -1,3 +1,4 @@
+#include <arcfilter/impl/grow.hpp>
 #include <arcfilter/impl/mute_stderr.hpp>
 #include <arcfilter/octomap_io.h>
 #include <arcfilter/pcd_parser.h>
@@ -463,6 +464,7 @@ namespace arcfilter
     if (!scan.points || scan.points.use_count () != 1)
       scan.points.reset (new pcl::PointCloud<PointXYZIL>);
     auto &pts = *scan.points;
+    detail::reserveWithRoom (pts.points, n);
     pts.resize (n);
     pts.width = b.width;
     pts.height = b.height;

@@ -1,4 +1,5 @@
 #include <arcfilter/voxel_grid_index.h>
+#include <arcfilter/impl/grow.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -233,6 +234,11 @@ namespace arcfilter
       const std::uint32_t k = by_x_[j];
       order_[cells_[cell_of_[k]].end++] = k;
     }
+    for (auto *v : {&x_, &y_, &z_})
+      detail::reserveWithRoom (*v, n);
+    detail::reserveWithRoom (id_, n);
+    detail::reserveWithRoom (oct_, n);
+    detail::reserveWithRoom (oct_count_, 8 * cells_.size ());
     x_.resize (n); y_.resize (n); z_.resize (n); id_.resize (n); oct_.resize (n);
     oct_count_.resize (8 * cells_.size ());
     detail::parallelFor ((cells_.size () + kCellsPerBuildTask - 1) / kCellsPerBuildTask, threads, &cellTask, &ctx);

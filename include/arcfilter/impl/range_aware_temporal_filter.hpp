@@ -1,5 +1,6 @@
 #pragma once
 
+#include <arcfilter/impl/grow.hpp>
 #include <arcfilter/range_aware_temporal_filter.h>
 
 #include <algorithm>
@@ -177,13 +178,14 @@ arcfilter::RangeAwareTemporalFilter<PointT>::prepare (const PointCloud &cloud, P
   out.support = support_;
   // The finite points of the whole scan: the support and the range image use all of them.
   out.ids.clear ();
-  out.ids.reserve (n);
+  detail::reserveWithRoom (out.ids, n);
   for (std::size_t i = 0; i < n; ++i)
   {
     const PointT &p = cloud[i];
     if (std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z))
       out.ids.push_back (static_cast<std::uint32_t> (i));
   }
+  detail::reserveWithRoom (out.keys, n);
   out.keys.assign (n, 0);
   for (const auto i : out.ids)
   {
@@ -201,6 +203,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::prepare (const PointCloud &cloud, P
     static_assert (sizeof (PointT) % sizeof (float) == 0, "the grid reads x, y, z at a float stride");
     out.grid.build (reinterpret_cast<const float *> (&cloud[0]), sizeof (PointT) / sizeof (float), out.ids.data (),
                     out.ids.size (), out.cell);
+    detail::reserveWithRoom (out.pos, n);
     out.pos.resize (n);
     for (std::uint32_t t = 0; t < out.grid.size (); ++t)
       out.pos[out.grid.ids ()[t]] = t;
@@ -445,6 +448,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   while (images_.size () > window_)
     images_.pop_front ();
   const std::size_t n = input_->size ();
+  detail::reserveWithRoom (reasons_, n);
   reasons_.assign (n, NonFinite);
   const Eigen::Vector3f origin = input_->sensor_origin_.template head<3> ();
   const Eigen::Matrix3f to_sensor = input_->sensor_orientation_.conjugate ().toRotationMatrix ();
