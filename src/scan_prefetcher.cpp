@@ -193,9 +193,9 @@ namespace arcfilter
         if (!or_prepare)
           return false;
         // Nothing to read: prepare the newest scan read without it. The oldest is the one next()
-        // hands over soonest, and a next() that finds it being prepared waits: measured, that
-        // left the filtering thread idle a sixth of the time. next() does not hand a slot over
-        // while it is being prepared, so the slot stays put.
+        // hands over soonest, and a next() that finds it being prepared waits (measured: 34-55 ms
+        // of a 0.3 s run, simulated scans). next() does not hand a slot over while it is being
+        // prepared, so the slot stays put.
         if (!prepare_)
           return false;
         for (auto it = slots_.rbegin (); it != slots_.rend (); ++it)
