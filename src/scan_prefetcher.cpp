@@ -170,54 +170,44 @@ namespace arcfilter
   bool
   ScanPrefetcher::readAhead ()
   {
-    return readAhead (depth_, true);
+    return readAhead (depth_) || prepareAhead ();
   }
 
   bool
   ScanPrefetcher::readAhead (std::size_t upto)
   {
-    return readAhead (upto, false);
+    std::size_t i;
+    {
+      std::lock_guard<std::mutex> lock (m_);
+      if (!driven_ || stop_ || claim_ >= end_ || claim_ >= deliver_ + std::min (upto, depth_))
+        return false;
+      i = claim_++;
+      slots_.resize (std::max (slots_.size (), i - deliver_ + 1));
+    }
+    readClaimed (i, buffer_);  // one caller thread at a time reads through this buffer
+    return true;
   }
 
   bool
-  ScanPrefetcher::readAhead (std::size_t upto, bool or_prepare)
+  ScanPrefetcher::prepareAhead ()
   {
-    std::size_t i;
+    // The newest scan read without it. The oldest is the one next() hands over soonest, and a
+    // next() that finds it being prepared waits (measured: 34-55 ms of a 0.3 s run, simulated
+    // scans). next() does not hand a slot over while it is being prepared, so the slot stays put.
     Slot *todo = nullptr;
     {
       std::lock_guard<std::mutex> lock (m_);
-      if (!driven_ || stop_)
+      if (!driven_ || stop_ || !prepare_)
         return false;
-      if (claim_ >= end_ || claim_ >= deliver_ + std::min (upto, depth_))
-      {
-        if (!or_prepare)
-          return false;
-        // Nothing to read: prepare the newest scan read without it. The oldest is the one next()
-        // hands over soonest, and a next() that finds it being prepared waits (measured: 34-55 ms
-        // of a 0.3 s run, simulated scans). next() does not hand a slot over while it is being
-        // prepared, so the slot stays put.
-        if (!prepare_)
-          return false;
-        for (auto it = slots_.rbegin (); it != slots_.rend (); ++it)
-          if (it->item && !it->preparing && it->item->kind == Item::Kind::Scan && !it->item->prepared)
-          {
-            todo = &*it;
-            break;
-          }
-        if (!todo)
-          return false;
-        todo->preparing = true;
-      }
-      else
-      {
-        i = claim_++;
-        slots_.resize (std::max (slots_.size (), i - deliver_ + 1));
-      }
-    }
-    if (!todo)
-    {
-      readClaimed (i, buffer_);  // one caller thread at a time reads through this buffer
-      return true;
+      for (auto it = slots_.rbegin (); it != slots_.rend (); ++it)
+        if (it->item && !it->preparing && it->item->kind == Item::Kind::Scan && !it->item->prepared)
+        {
+          todo = &*it;
+          break;
+        }
+      if (!todo)
+        return false;
+      todo->preparing = true;
     }
     std::shared_ptr<const void> prepared;
     try

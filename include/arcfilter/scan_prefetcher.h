@@ -79,7 +79,8 @@ namespace arcfilter
       Item readAt (std::size_t i, std::string &buffer, bool &last);
       // Read the claimed scan i into its slot.
       void readClaimed (std::size_t i, std::string &buffer);
-      bool readAhead (std::size_t upto, bool or_prepare);
+      // Driven: run prepare on the newest scan read ahead without it; false when there is none.
+      bool prepareAhead ();
       void run ();
 
       SequenceReader &reader_;
