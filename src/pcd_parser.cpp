@@ -299,8 +299,7 @@ namespace arcfilter
           fail ("corrupt compressed block");
       }
       // binary_compressed stores each field for all points, one field after another.
-      detail::reserveWithRoom (cloud.data, total);
-      cloud.data.resize (total);
+      detail::resizeWithRoom (cloud.data, total);
       std::size_t src = 0;
       for (const auto &f : cloud.fields)
       {

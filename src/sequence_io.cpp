@@ -464,8 +464,7 @@ namespace arcfilter
     if (!scan.points || scan.points.use_count () != 1)
       scan.points.reset (new pcl::PointCloud<PointXYZIL>);
     auto &pts = *scan.points;
-    detail::reserveWithRoom (pts.points, n);
-    pts.resize (n);
+    detail::resizeWithRoom (pts.points, n);
     pts.width = b.width;
     pts.height = b.height;
     scan.non_finite = 0;
@@ -562,18 +561,6 @@ namespace arcfilter
     h << "\nTYPE";
     for (const auto *f : fields)
       h << ' ' << typeChar (f->datatype);
-    h << "\nCOUNT";
-    for (const auto *f : fields)
-    {
-      h << ' ' << std::max<std::uint32_t> (f->count, 1);
-      packed += typeSize (f->datatype) * std::max<std::uint32_t> (f->count, 1);
-    }
-    const std::uint64_t total = static_cast<std::uint64_t> (cloud.width) * cloud.height;
-    const std::uint64_t n = points ? points->size () : total;
-    char vp[256];
-    std::snprintf (vp, sizeof vp, "%.9g %.9g %.9g %.9g %.9g %.9g %.9g", origin[0], origin[1], origin[2],
-                   orientation.w (), orientation.x (), orientation.y (), orientation.z ());
-    h << "\nWIDTH " << n << "\nHEIGHT 1\nVIEWPOINT " << vp << "\nPOINTS " << n << "\nDATA binary\n";
     // The fields as spans of bytes: fields that follow each other in the point are one span, so a
     // point read from a file (no padding) is a single span, and consecutive points one copy.
     struct Span
@@ -581,14 +568,23 @@ namespace arcfilter
       std::size_t offset, bytes;
     };
     std::vector<Span> spans;
+    h << "\nCOUNT";
     for (const auto *f : fields)
     {
+      h << ' ' << std::max<std::uint32_t> (f->count, 1);
       const std::size_t bytes = typeSize (f->datatype) * std::max<std::uint32_t> (f->count, 1);
+      packed += bytes;
       if (!spans.empty () && spans.back ().offset + spans.back ().bytes == f->offset)
         spans.back ().bytes += bytes;
       else
         spans.push_back ({f->offset, bytes});
     }
+    const std::uint64_t total = static_cast<std::uint64_t> (cloud.width) * cloud.height;
+    const std::uint64_t n = points ? points->size () : total;
+    char vp[256];
+    std::snprintf (vp, sizeof vp, "%.9g %.9g %.9g %.9g %.9g %.9g %.9g", origin[0], origin[1], origin[2],
+                   orientation.w (), orientation.x (), orientation.y (), orientation.z ());
+    h << "\nWIDTH " << n << "\nHEIGHT 1\nVIEWPOINT " << vp << "\nPOINTS " << n << "\nDATA binary\n";
     const bool whole = spans.size () == 1 && spans[0].offset == 0 && spans[0].bytes == cloud.point_step &&
                        (cloud.height <= 1 || cloud.row_step == static_cast<std::uint64_t> (cloud.width) * cloud.point_step);
     auto source = [&] (std::uint64_t i) {

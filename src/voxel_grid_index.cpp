@@ -235,12 +235,10 @@ namespace arcfilter
       order_[cells_[cell_of_[k]].end++] = k;
     }
     for (auto *v : {&x_, &y_, &z_})
-      detail::reserveWithRoom (*v, n);
-    detail::reserveWithRoom (id_, n);
-    detail::reserveWithRoom (oct_, n);
-    detail::reserveWithRoom (oct_count_, 8 * cells_.size ());
-    x_.resize (n); y_.resize (n); z_.resize (n); id_.resize (n); oct_.resize (n);
-    oct_count_.resize (8 * cells_.size ());
+      detail::resizeWithRoom (*v, n);
+    detail::resizeWithRoom (id_, n);
+    detail::resizeWithRoom (oct_, n);
+    detail::resizeWithRoom (oct_count_, 8 * cells_.size ());
     detail::parallelFor ((cells_.size () + kCellsPerBuildTask - 1) / kCellsPerBuildTask, threads, &cellTask, &ctx);
   }
 

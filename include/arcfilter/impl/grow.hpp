@@ -16,5 +16,13 @@ namespace arcfilter
       if (n > v.capacity ())
         v.reserve (n + n / 4);
     }
+
+    // resize (n) with that room.
+    template <typename Vector> void
+    resizeWithRoom (Vector &v, std::size_t n)
+    {
+      reserveWithRoom (v, n);
+      v.resize (n);
+    }
   }
 }

@@ -203,8 +203,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::prepare (const PointCloud &cloud, P
     static_assert (sizeof (PointT) % sizeof (float) == 0, "the grid reads x, y, z at a float stride");
     out.grid.build (reinterpret_cast<const float *> (&cloud[0]), sizeof (PointT) / sizeof (float), out.ids.data (),
                     out.ids.size (), out.cell);
-    detail::reserveWithRoom (out.pos, n);
-    out.pos.resize (n);
+    detail::resizeWithRoom (out.pos, n);
     for (std::uint32_t t = 0; t < out.grid.size (); ++t)
       out.pos[out.grid.ids ()[t]] = t;
   }
