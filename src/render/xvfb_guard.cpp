@@ -272,8 +272,7 @@ namespace arcfilter
     }
 
     bool
-    XvfbGuard::tryStart (const std::string &exe, int width, int height, int display, std::string &number,
-                         std::string &why)
+    XvfbGuard::tryStart (const std::string &exe, int width, int height, int display, std::string &why)
     {
       int ready[2];
       if (::pipe2 (ready, O_CLOEXEC) != 0)
@@ -337,7 +336,7 @@ namespace arcfilter
         ::close (null_fd);
 
       // Xvfb writes "N\n" to the pipe once it accepts connections; EOF means it died.
-      number.clear ();
+      std::string number;
       bool done = false;
       const double until = nowSeconds () + 20.0;
       while (!done)
@@ -396,21 +395,22 @@ namespace arcfilter
         throw RenderError ("Xvfb not found; install the 'xvfb' package (or set DISPLAY)");
 
       // A display number of this process's own, not the lowest free one (-displayfd's choice): a
-      // server that another process is just shutting down on the lowest number still removes its
-      // socket after giving up the lock, so a new server there could lose its socket and every
-      // client its connection ("bad X server connection"). A number taken is skipped.
-      std::string number;
+      // server that another process is shutting down on the lowest number may remove its socket
+      // after giving up the lock, so a new server there could lose its socket and every client
+      // its connection ("bad X server connection"). A number taken is skipped.
       for (int attempt = 0;; ++attempt)
       {
         const int candidate = displayCandidate (attempt);
         std::string why;
-        if (tryStart (exe, width, height, candidate, number, why))
+        if (tryStart (exe, width, height, candidate, why))
+        {
+          display_number_ = candidate;
           break;
+        }
         const bool taken = why.find ("already active") != std::string::npos || why.find ("listening sockets") != std::string::npos;
         if (attempt >= 8 || !taken)
           throw RenderError ("Xvfb failed to start: " + why);
       }
-      display_number_ = std::stoi (number);
 
       const char *old = std::getenv ("DISPLAY");
       had_display_ = old != nullptr;

@@ -56,8 +56,7 @@ namespace arcfilter
 
       private:
         // Start Xvfb on :display; false with \a why (its last words) when it did not come up.
-        bool tryStart (const std::string &exe, int width, int height, int display, std::string &number,
-                       std::string &why);
+        bool tryStart (const std::string &exe, int width, int height, int display, std::string &why);
         pid_t pid_ = -1;
         int display_number_ = -1;
         bool had_display_ = false;
