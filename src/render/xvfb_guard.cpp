@@ -286,8 +286,10 @@ namespace arcfilter
       const std::string screen = std::to_string (std::max (width, 1024) + 16) + "x" +
                                  std::to_string (std::max (height, 768) + 16) + "x24";
       const std::string fd_arg = std::to_string (ready[1]);
+      // -noreset: an X server resets when its last client leaves and refuses connections while it
+      // does, so the second of two renders in a row (--separate) could fail to connect.
       std::vector<std::string> args = {exe, ":" + std::to_string (display), "-displayfd", fd_arg, "-screen", "0",
-                                       screen, "-nolisten", "tcp"};
+                                       screen, "-nolisten", "tcp", "-noreset"};
       std::vector<char *> argv;
       for (auto &a : args)
         argv.push_back (a.data ());
