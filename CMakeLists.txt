@@ -30,23 +30,35 @@ find_package(liblzf 3 CONFIG REQUIRED)
 # PCL's config exports plain -D/-I flags; keep them off our own warning set.
 add_compile_options(-Wall -Wextra)
 
+# Grouped by stage, as data flows: read (io) -> filter (filters) -> sink (map) -> report
+# (pipeline, evaluation).
 add_library(arcfilter
-  src/ror.cpp
-  src/lior.cpp
-  src/dror.cpp
-  src/dsor.cpp
-  src/range_aware_temporal_filter.cpp
-  src/temporal_probabilistic_radius_filter.cpp
-  src/scan_buffer.cpp
-  src/voxel_grid_index.cpp
-  src/point_types.cpp
-  src/sequence_io.cpp
-  src/pcd_parser.cpp
-  src/octomap_batch_sink.cpp
-  src/pipeline.cpp
-  src/scan_prefetcher.cpp
-  src/ordered_executor.cpp
-  src/evaluation.cpp
+  src/common/point_types.cpp
+  src/io/atomic_file.cpp
+  src/io/pcd_parser.cpp
+  src/io/pose_file.cpp
+  src/io/sequence_reader.cpp
+  src/io/pcd_sequence_writer.cpp
+  src/io/scan_prefetcher.cpp
+  src/filters/ror.cpp
+  src/filters/lior.cpp
+  src/filters/dror.cpp
+  src/filters/dsor.cpp
+  src/filters/range_aware_temporal_filter.cpp
+  src/filters/ratf/voxel_map.cpp
+  src/filters/ratf/free_space.cpp
+  src/filters/ratf/track_store.cpp
+  src/filters/temporal_probabilistic_radius_filter.cpp
+  src/filters/scan_buffer.cpp
+  src/filters/voxel_grid_index.cpp
+  src/filters/filter_factory.cpp
+  src/map/octomap_batch_sink.cpp
+  src/map/octomap_io.cpp
+  src/pipeline/stage_timer.cpp
+  src/pipeline/run_metrics.cpp
+  src/pipeline/ordered_executor.cpp
+  src/pipeline/pipeline.cpp
+  src/evaluation/evaluation.cpp
 )
 add_library(arcfilter::arcfilter ALIAS arcfilter)
 configure_file(cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/arcfilter/version.h @ONLY)
@@ -54,6 +66,9 @@ target_include_directories(arcfilter PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_include_directories(arcfilter PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+include(cmake/deprecated_headers.cmake)
+arcfilter_generate_deprecated_headers(${CMAKE_CURRENT_BINARY_DIR}/include)
 target_include_directories(arcfilter SYSTEM PUBLIC ${PCL_INCLUDE_DIRS} ${OCTOMAP_INCLUDE_DIRS})
 target_compile_definitions(arcfilter PUBLIC ${PCL_DEFINITIONS})
 # No pcl_io: the library reads and writes PCD itself. Tests and tools that use pcl::io link it.
@@ -103,7 +118,8 @@ install(TARGETS arcfilter EXPORT arcfilterTargets
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY include/arcfilter DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/arcfilter/version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/arcfilter)
+# version.h and the forwarding headers of the old include paths.
+install(DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/include/arcfilter DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 set(ARCFILTER_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/arcfilter)
 install(EXPORT arcfilterTargets NAMESPACE arcfilter:: DESTINATION ${ARCFILTER_CMAKE_DIR})
 configure_package_config_file(cmake/arcfilterConfig.cmake.in

@@ -1,8 +1,8 @@
 // pcd_evaluate: scores a filtered PCD sequence against its labelled raw sequence (Tables V-VI).
-#include <arcfilter/atomic_file.h>
-#include <arcfilter/evaluation.h>
-#include <arcfilter/octomap_io.h>
-#include <arcfilter/sequence_reader.h>
+#include <arcfilter/io/atomic_file.h>
+#include <arcfilter/evaluation/evaluation.h>
+#include <arcfilter/map/octomap_io.h>
+#include <arcfilter/io/sequence_reader.h>
 #include <arcfilter/version.h>
 
 #include <cstdio>

@@ -1,6 +1,6 @@
 // pcd_filter: a PCD sequence in; filtered clouds, an OctoMap and the paper's timing table out.
-#include <arcfilter/atomic_file.h>
-#include <arcfilter/pipeline.h>
+#include <arcfilter/io/atomic_file.h>
+#include <arcfilter/pipeline/pipeline.h>
 #include <arcfilter/version.h>
 
 #include <algorithm>
@@ -107,7 +107,7 @@ main (int argc, char **argv)
     ->check (CLI::IsMember ({"ratf", "tprf", "lior", "ror", "dror", "dsor", "none"}))->capture_default_str ();
   app.add_option ("--ratf-without", ratf_without, "ratf ablation: rules to switch off (support, persistence, confirmation, reach, map-support, map-shape, weak, ring-support, gap-support, track-support)")
     ->check (CLI::IsMember ({"support", "persistence", "confirmation", "free-space", "reach", "map-support", "map-shape", "weak", "ring-support", "gap-support", "track-support"}));
-  app.add_option ("--ratf-with", ratf_with, "ratf: opt-in rules to switch on (free-space: R4, the veto from past scans' rays; off by default, see docs/accuracy.md)")
+  app.add_option ("--ratf-with", ratf_with, "ratf: opt-in rules to switch on (free-space: R4, the veto from past scans' rays; off by default, see docs/filters.md)")
     ->check (CLI::IsMember ({"free-space"}));
   app.add_option ("--ratf-k", f.ratf_k, "ratf: other points of the same scan needed within R(rho)")->check (CLI::Range (1, 100))->capture_default_str ();
   app.add_option ("--ratf-weak-intensity", f.ratf_weak_intensity, "ratf R7: returns below this intensity are weak and need --ratf-weak-k neighbours (sensor units; a white diffuse surface reads 100)")
@@ -133,7 +133,7 @@ main (int argc, char **argv)
   app.add_flag ("--lior-range-threshold", f.lior_range_threshold, "LIOR: threshold falls as 1/R^2 with range (see lior.h)");
   app.add_option ("--octree-resolution", cfg.octree_resolution, "Map voxel size r_octree, m")
     ->check (CLI::PositiveNumber)->capture_default_str ();
-  app.add_flag ("--raycast", cfg.raycast, "Clear free space along each ray (about 1000x the cost of endpoint updates)");
+  app.add_flag ("--raycast", cfg.raycast, "Clear free space along each ray (OctoMap ray casting: several times the cost of the endpoint updates; see docs/performance.md)");
   app.add_option ("--max-range", cfg.max_range, "Ray length limit for --raycast, m (<= 0: none)")->capture_default_str ();
   app.add_option ("--prob-hit", cfg.prob_hit, "OctoMap hit probability")->check (CLI::Range (0.5, 1.0))->capture_default_str ();
   app.add_option ("--prob-miss", cfg.prob_miss, "OctoMap miss probability")->check (CLI::Range (0.0, 0.5))->capture_default_str ();

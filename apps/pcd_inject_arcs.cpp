@@ -1,8 +1,8 @@
 // pcd_inject_arcs: inject the simulator's transient arc particles (ArcModel, Table I) into a real
 // PCD sequence, with a per-point label (0 = original point, 1 = injected particle).
 #include <arcfilter/point_types.h>
-#include <arcfilter/pcd_sequence_writer.h>
-#include <arcfilter/sequence_reader.h>
+#include <arcfilter/io/pcd_sequence_writer.h>
+#include <arcfilter/io/sequence_reader.h>
 #include <arcfilter/simulation/arc_model.h>
 #include <arcfilter/simulation/intensity_model.h>
 #include <arcfilter/version.h>

@@ -1,4 +1,4 @@
-// pcd_simulate: a labelled VLP-16 power-line flight (issue 3). All the work is in arcfilter::simulation.
+// pcd_simulate: a labelled VLP-16 power-line flight. All the work is in arcfilter::simulation.
 #include <arcfilter/simulation/simulator.h>
 
 #include <CLI/CLI.hpp>

@@ -1,6 +1,6 @@
 // pcd_snapshot: headless before/after pictures (PNG) of PCD scans, sequences and OctoMaps.
 #include <arcfilter/render/snapshot.h>
-#include <arcfilter/sequence_reader.h>
+#include <arcfilter/io/sequence_reader.h>
 #include <arcfilter/version.h>
 
 #include <cstdio>

@@ -13,6 +13,6 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_simulate.cpp AND TARGET arcfilter::s
   target_compile_definitions(bench_simulate PRIVATE ARCFILTER_SHARED_DATA_DIR="${ARCFILTER_SHARED_DATA_DIR}")
 endif()
 
-# Not a Google Benchmark suite: the drift-free long-run comparison of docs/long_run.md.
+# Not a Google Benchmark suite: the drift-free long-run comparison of scripts/long_run.py.
 add_executable(long_run_pairs long_run_pairs.cpp)
 target_link_libraries(long_run_pairs PRIVATE arcfilter::arcfilter)

@@ -1,4 +1,4 @@
-// Stock PCL against arcfilter's own search paths, in the same run (issue 7).
+// Stock PCL against arcfilter's own search paths, in the same run, and ratf's time per scan.
 //
 //   bench_filters --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 //
@@ -8,10 +8,11 @@
 // one scan of a sequence (cycled); stateful filters keep their buffer across iterations. The
 // counters give the median and maximum time of one iteration within a run (the tail target).
 // At the end, a table of medians and ratios (baseline / ours) of this run is printed.
-#include <arcfilter/octomap_batch_sink.h>
+#include <arcfilter/map/octomap_batch_sink.h>
 #include <arcfilter/point_types.h>
-#include <arcfilter/ror.h>
-#include <arcfilter/temporal_probabilistic_radius_filter.h>
+#include <arcfilter/filters/range_aware_temporal_filter.h>
+#include <arcfilter/filters/ror.h>
+#include <arcfilter/filters/temporal_probabilistic_radius_filter.h>
 
 #include <algorithm>
 #include <chrono>
@@ -130,6 +131,7 @@ namespace
       }
       for (int i = 0; i < 40; ++i)  // transient arc-like particles near the sensor
         c->push_back (pcl::PointXYZ (o.x () + u (rng), o.y () + u (rng), o.z () + 3.f + 0.5f * u (rng)));
+      c->sensor_origin_ = Eigen::Vector4f (o.x (), o.y (), o.z (), 0.f);
       seq.scans.push_back (c);
       seq.origins.push_back (o);
     }
@@ -157,6 +159,10 @@ namespace
       Cloud::Ptr c (new Cloud);
       if (pcl::io::loadPCDFile<pcl::PointXYZ> (f.string (), *c) == 0 && !c->empty ())
       {
+        // The points stay in the sensor frame (the frames are not registered here): the sensor
+        // is at the origin, as ratf measures ranges from sensor_origin_.
+        c->sensor_origin_ = Eigen::Vector4f::Zero ();
+        c->sensor_orientation_ = Eigen::Quaternionf::Identity ();
         seq.scans.push_back (c);
         seq.origins.emplace_back (0.f, 0.f, 0.f);
       }
@@ -246,6 +252,33 @@ namespace
     state.counters["update_ms"] = t_update / n_it;
     state.counters["build_ms"] = t_build / n_it;
     state.counters["search_ms"] = t_search / n_it;
+    tailCounters (state, times);
+  }
+
+  // ---------------------------------------------------------------- ratf
+  void
+  BM_RATF (benchmark::State &state, const Sequence *seq)
+  {
+    arcfilter::RangeAwareTemporalFilter<pcl::PointXYZ> f;
+    if (seq->name == "kitti")
+    {
+      // The HDL-64E at 10 Hz, as the accuracy runs give it.
+      arcfilter::RangeAwareTemporalFilter<pcl::PointXYZ>::Sensor s;
+      s.azimuth_step = 0.18 * M_PI / 180.0;
+      s.elevation_step = 0.4 * M_PI / 180.0;
+      f.setSensor (s);
+    }
+    pcl::Indices kept;
+    std::vector<double> times;
+    std::size_t s = 0;
+    for (auto _ : state)
+    {
+      const auto t0 = Clock::now ();
+      f.setInputCloud (seq->scans[s++ % seq->scans.size ()]);
+      f.filter (kept);
+      times.push_back (msSince (t0));
+      benchmark::DoNotOptimize (kept.data ());
+    }
     tailCounters (state, times);
   }
 
@@ -408,6 +441,7 @@ main (int argc, char **argv)
     const Sequence *p = &seq;
     const std::string n = seq.name;
     auto reg = [] (benchmark::internal::Benchmark *b) { b->Unit (benchmark::kMillisecond)->UseRealTime (); };
+    reg (benchmark::RegisterBenchmark (("RATF/" + n + "/t1").c_str (), BM_RATF, p));
     reg (benchmark::RegisterBenchmark (("TPRF/" + n + "/pcl_kdtree").c_str (), BM_TPRF, p, true, 1u));
     reg (benchmark::RegisterBenchmark (("TPRF/" + n + "/grid_t1").c_str (), BM_TPRF, p, false, 1u));
     reg (benchmark::RegisterBenchmark (("TPRF/" + n + "/grid_t2").c_str (), BM_TPRF, p, false, 2u));

@@ -1,4 +1,4 @@
-// Benchmarks of the flight simulator (issue 3): one scan, and 1,000 scans written to disk.
+// Benchmarks of the flight simulator: one scan, and 1,000 scans written to disk.
 #include <arcfilter/simulation/simulator.h>
 
 #include <benchmark/benchmark.h>

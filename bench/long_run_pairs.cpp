@@ -6,7 +6,7 @@
 // length, so in each turn A and B get the same input scan; the only difference between them is
 // the state they have accumulated (buffer, map, allocations). The ratio of their per-scan times
 // in the same turns is therefore free of the VM's speed drift, which moves whole runs by up to
-// 1.6x over tens of seconds (docs/long_run.md).
+// 1.6x over tens of seconds (docs/performance.md).
 //
 // usage: long_run_pairs DIR [LONG=10000] [SHORT=1000] [PAIRS=400]
 //   DIR: a PCD sequence (pcd_simulate output); its length must divide LONG and SHORT.
@@ -18,27 +18,18 @@
 #include <string>
 #include <vector>
 
-#include <arcfilter/filter_factory.h>
-#include <arcfilter/octomap_batch_sink.h>
-#include <arcfilter/sequence_reader.h>
+#include <arcfilter/filters/filter_factory.h>
+#include <arcfilter/map/octomap_batch_sink.h>
+#include <arcfilter/io/sequence_reader.h>
 
 namespace
 {
-  arcfilter::FilterConfig
-  tprfConfig ()
-  {
-    arcfilter::FilterConfig c;
-    c.type = "tprf";
-    return c;
-  }
-
   using Cloud = pcl::PointCloud<arcfilter::PointXYZIL>;
   using Clock = std::chrono::steady_clock;
 
   struct Pipeline
   {
-    // The paper's filter, as docs/long_run.md measured it (pcd_filter's default was tprf then).
-    pcl::FilterIndices<arcfilter::PointXYZIL>::Ptr filter = arcfilter::makeFilter (tprfConfig ());
+    pcl::FilterIndices<arcfilter::PointXYZIL>::Ptr filter = arcfilter::makeFilter (arcfilter::FilterConfig ());
     arcfilter::OctoMapBatchSink sink{1.0, 2};
     pcl::Indices kept;
     std::size_t done = 0;

@@ -1,9 +1,8 @@
-// Dropping arcfilter's filters into a PCL pipeline. Builds against the installed package:
-//   find_package(arcfilter) + target_link_libraries(app arcfilter::arcfilter)
-#include <arcfilter/lior.h>
-#include <arcfilter/ror.h>
-#include <arcfilter/temporal_probabilistic_radius_filter.h>
+// ratf in a PCL pipeline: one filter() call per scan, in the world frame, with the sensor's
+// position in sensor_origin_. Builds against the installed package (find_package(arcfilter)).
+#include <arcfilter/filters/range_aware_temporal_filter.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <random>
 
@@ -11,51 +10,35 @@
 
 int main ()
 {
-  // Generated data: a 20 m x 20 m ground plane every 0.25 m plus 50 sparse "arc" returns.
+  arcfilter::RangeAwareTemporalFilter<pcl::PointXYZI> ratf;  // VLP-16 geometry by default
   std::mt19937 rng (1);
-  std::uniform_real_distribution<float> u (0.f, 20.f), dark (0.f, 40.f);
-  pcl::PointCloud<pcl::PointXYZI>::Ptr scan (new pcl::PointCloud<pcl::PointXYZI>);
-  for (float x = 0.f; x < 20.f; x += 0.25f)
-    for (float y = 0.f; y < 20.f; y += 0.25f)
+  std::uniform_real_distribution<float> u (-10.f, 10.f);
+  std::size_t arcs_kept = 0, ground_removed = 0;
+  for (int s = 0; s < 3; ++s)
+  {
+    // A ground plane 10 m below the sensor, sampled every 0.1 m, and 30 arc returns 4-9 m above
+    // it, at least 3 m apart (the paper measured 3.13 m between an arc return and its nearest).
+    auto scan = std::make_shared<pcl::PointCloud<pcl::PointXYZI> > ();
+    for (float x = -10.f; x < 10.f; x += 0.1f)
+      for (float y = -10.f; y < 10.f; y += 0.1f)
+        scan->push_back (pcl::PointXYZI (x, y, -10.f, 50.f));
+    const std::size_t ground = scan->size ();
+    while (scan->size () < ground + 30)
     {
-      pcl::PointXYZI p; p.x = x; p.y = y; p.z = 0.f; p.intensity = dark (rng); scan->push_back (p);
+      const pcl::PointXYZI a (u (rng), u (rng), u (rng) / 4.f - 3.5f, 50.f);
+      if (std::all_of (scan->begin () + ground, scan->end (), [&] (const pcl::PointXYZI &b) {
+            return (a.getVector3fMap () - b.getVector3fMap ()).norm () >= 3.f; }))
+        scan->push_back (a);
     }
-  for (int i = 0; i < 50; ++i)
-  {
-    pcl::PointXYZI p; p.x = u (rng); p.y = u (rng); p.z = 2.f + u (rng); p.intensity = dark (rng);
-    scan->push_back (p);
+
+    ratf.setInputCloud (scan);
+    pcl::Indices kept;
+    ratf.filter (kept);
+    std::size_t ground_kept = 0;
+    for (const auto i : kept)
+      ++(static_cast<std::size_t> (i) < ground ? ground_kept : arcs_kept);
+    ground_removed += ground - ground_kept;
   }
-
-  // ROR: keep points with at least K other points within r.
-  arcfilter::ROR<pcl::PointXYZI> ror;
-  ror.setInputCloud (scan);
-  ror.setRadiusSearch (1.5);
-  ror.setMinNeighborsInRadius (2);
-  pcl::PointCloud<pcl::PointXYZI> ror_out;
-  ror.filter (ror_out);
-
-  // LIOR: dark points (intensity < 10) survive only with K neighbours within r.
-  arcfilter::LIOR<pcl::PointXYZI> lior;
-  lior.setInputCloud (scan);
-  lior.setIntensityThreshold (10.f);
-  lior.setRadiusSearch (1.5);
-  lior.setMinNeighborsInRadius (2);
-  pcl::PointCloud<pcl::PointXYZI> lior_out;
-  lior.filter (lior_out);
-
-  // TPRF: stateful, one filter() call per scan (world frame), buffer of the last M = 2 scans.
-  arcfilter::TemporalProbabilisticRadiusFilter<pcl::PointXYZI> tprf;
-  tprf.setRadiusSearch (1.5);        // r
-  tprf.setMinNeighborsInRadius (2);  // K
-  tprf.setBufferDuration (0.2, 10);  // tau_buffer = 0.2 s at 10 Hz -> M = 2
-  pcl::PointCloud<pcl::PointXYZI> tprf_out;
-  for (int s = 0; s < 3; ++s)        // the same static scene seen three times
-  {
-    tprf.setInputCloud (scan);
-    tprf.filter (tprf_out);
-  }
-
-  std::printf ("points in: %zu\nROR kept: %zu\nLIOR kept: %zu\nTPRF kept (3rd scan): %zu\n",
-               scan->size (), ror_out.size (), lior_out.size (), tprf_out.size ());
-  return tprf_out.size () > 0 && tprf_out.size () < scan->size () ? 0 : 1;
+  std::printf ("arc returns kept: %zu of 90, ground returns removed: %zu\n", arcs_kept, ground_removed);
+  return arcs_kept == 0 && ground_removed == 0 ? 0 : 1;
 }

@@ -1,5 +1,5 @@
 // libFuzzer target: the list-file parser (one PCD path per line).
-#include <arcfilter/sequence_reader.h>
+#include <arcfilter/io/sequence_reader.h>
 
 #include <cstdint>
 #include <string>

@@ -1,6 +1,6 @@
 // libFuzzer target: PCD ingestion as the sequence reader does it (parse, validate, convert,
 // bring to the world frame).
-#include <arcfilter/sequence_reader.h>
+#include <arcfilter/io/sequence_reader.h>
 
 #include <cstdint>
 #include <string>

@@ -1,5 +1,5 @@
 // libFuzzer target: the KITTI / TUM pose-file parser.
-#include <arcfilter/pose_file.h>
+#include <arcfilter/io/pose_file.h>
 
 #include <cstdint>
 #include <stdexcept>

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Accuracy matrix of every filter x every data set (docs/accuracy.md).
+"""Accuracy matrix of every filter x every data set (method: docs/accuracy.md).
 
 Python 3 stdlib only. Runs the project's own tools:
   pcd_simulate  labelled VLP-16 flights (env 1-3, several seeds),
@@ -13,9 +13,11 @@ Data sets:
             0.1 m jitter, isolated), scored as "real voxels lost" = FP / (FP + TN) and arc recall,
   wads      ../shared/data/wads36, each frame filtered alone (single scan), point level F1.
 
-Usage: scripts/accuracy.py --build build --work /tmp/acc [--envs 1 2 3] [--seeds 1 2 3]
-                           [--scans 500] [--filters ...] [--ablations] [--sets sim kitti wads]
-Prints markdown tables on stdout and writes WORK/results.json.
+Usage: python3 scripts/accuracy.py [--build build] [--work /tmp/arcfilter-accuracy] [--envs 1 2 3]
+           [--seeds 1 2 3] [--scans 400] [--filters ...] [--no-ablations] [--sets sim kitti wads]
+Keeps every score in WORK/results.json (a rerun only adds what is missing), then writes the
+tables to OUT/accuracy.md, the scores to OUT/accuracy.json and its rows of OUT/summary.md
+(OUT: docs/results). --report rewrites them from OUT/accuracy.json without running anything.
 """
 import argparse
 import json
@@ -26,6 +28,8 @@ import struct
 import subprocess
 import sys
 import time
+
+from script_common import ROOT, git_commit, machine, write_summary
 
 TYPES = {('F', 4): 'f', ('F', 8): 'd', ('U', 1): 'B', ('U', 2): 'H', ('U', 4): 'I',
          ('I', 1): 'b', ('I', 2): 'h', ('I', 4): 'i'}
@@ -170,19 +174,24 @@ def filter_and_score(build, raw, work, name, extra=()):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument('--build', default='build')
-    ap.add_argument('--work', default='/tmp/arcfilter-accuracy')
+    ap = argparse.ArgumentParser(description='Accuracy of every filter on every data set.')
+    ap.add_argument('--build', default=os.path.join(ROOT, 'build'), help='build directory holding apps/')
+    ap.add_argument('--work', default='/tmp/arcfilter-accuracy', help='scratch folder; keeps results.json between runs')
+    ap.add_argument('--out', default=os.path.join(ROOT, 'docs', 'results'), help='where the tables go')
     ap.add_argument('--envs', type=int, nargs='+', default=[1, 2, 3])
     ap.add_argument('--seeds', type=int, nargs='+', default=[1, 2, 3])
-    ap.add_argument('--scans', type=int, default=500)
-    ap.add_argument('--filters', nargs='+', default=['lior', 'ror', 'tprf', 'dror', 'dsor', 'ratf'])
-    ap.add_argument('--ablations', action='store_true')
-    ap.add_argument('--ablation-seeds', type=int, nargs='+', default=None)
+    ap.add_argument('--scans', type=int, default=400, help='scans per simulated flight (10 Hz)')
+    ap.add_argument('--filters', nargs='+', default=['lior', 'ror', 'tprf', 'dror', 'dsor', 'ratf', 'ratf+R4'])
+    ap.add_argument('--no-ablations', dest='ablations', action='store_false', help='skip the ratf ablations')
+    ap.add_argument('--ablation-seeds', type=int, nargs='+', default=[1], help='seeds the ablations run on')
     ap.add_argument('--sets', nargs='+', default=['sim', 'kitti', 'wads'])
-    ap.add_argument('--report', action='store_true', help='only print the tables of WORK/results.json')
-    ap.add_argument('--shared', default=os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', 'shared', 'data'))
+    ap.add_argument('--report', action='store_true', help='only rewrite the tables from OUT/accuracy.json')
+    ap.add_argument('--shared', default=os.path.join(ROOT, '..', 'shared', 'data'))
     a = ap.parse_args()
+    if a.report:
+        src = json.load(open(os.path.join(a.out, 'accuracy.json')))
+        write_report(src['results'], a, src['provenance'])
+        return
     os.makedirs(a.work, exist_ok=True)
     res = {}
     resfile = os.path.join(a.work, 'results.json')
@@ -192,9 +201,6 @@ def main():
     def save():
         json.dump(res, open(resfile, 'w'), indent=1)
 
-    if a.report:
-        print(report(res, a))
-        return
     abl = ABLATIONS if a.ablations else []
     if 'sim' in a.sets:
         for env in a.envs:
@@ -250,7 +256,56 @@ def main():
             res[k] = {'point': tot}
             sys.stderr.write('%s point F1 %.1f\n' % (k, tot['f1']))
             save()
-    print(report(res, a))
+    prov = {'command': 'python3 scripts/accuracy.py ' + ' '.join(sys.argv[1:]), 'commit': git_commit(),
+            'machine': machine(), 'date': time.strftime('%Y-%m-%d')}
+    os.makedirs(a.out, exist_ok=True)
+    with open(os.path.join(a.out, 'accuracy.json'), 'w') as f:
+        json.dump({'provenance': prov, 'results': res}, f, indent=1)
+    write_report(res, a, prov)
+
+
+def write_report(res, a, prov):
+    """OUT/accuracy.md and this script's rows of OUT/summary.md."""
+    text = ('# Accuracy of every filter on every data set\n\n'
+            'Written by `%s` (method: [docs/accuracy.md](../accuracy.md)), commit %s, %s, on %s. '
+            'ms/scan is pcd_filter\'s mean "Total Iteration" on one thread (map update included).\n'
+            % (prov['command'].strip(), prov['commit'], prov['date'], prov['machine']) + report(res, a) + '\n')
+    with open(os.path.join(a.out, 'accuracy.md'), 'w') as f:
+        f.write(text)
+    write_summary('accuracy.py', summary_rows(res, a))
+
+
+def summed(res, rng, env, seeds, f):
+    c = {'tp': 0, 'fn': 0, 'fp': 0}
+    for sd in seeds:
+        v = res.get('sim-%s/e%d/s%d/%s' % (rng, env, sd, f))
+        if v:
+            for q in c:
+                c[q] += v['voxel'][q]
+    return 200.0 * c['tp'] / max(1, 2 * c['tp'] + c['fn'] + c['fp'])
+
+
+def summary_rows(res, a):
+    cmd = '`python3 scripts/accuracy.py`'
+    flights = '%d environments x %d seeds x %d scans, simulated' % (len(a.envs), len(a.seeds), a.scans)
+    rows = []
+    for rng, where in (('50', 'within 50 m'), ('full', 'full range')):
+        for f, who in (('ratf', 'ratf'), ('tprf', "the paper's TPRF")):
+            if all(('sim-%s/e%d/s%d/%s' % (rng, e, s, f)) in res for e in a.envs for s in a.seeds):
+                rows.append(('voxel F1 of %s, %s, env %s' % (who, where, ' / '.join(str(e) for e in a.envs)),
+                             ' / '.join('%.1f %%' % summed(res, rng, e, a.seeds, f) for e in a.envs), flights, cmd))
+    kit = [(f, res['kitti/' + f]['voxel']) for f in ('ratf', 'tprf', 'ror') if 'kitti/' + f in res]
+    if kit:
+        rows.append(('real voxels lost on real frames: ' + ' / '.join(f for f, _ in kit),
+                     ' / '.join('%.2f %%' % (100.0 * v['fp'] / max(1, v['fp'] + v['tn'])) for _, v in kit),
+                     'KITTI 00, 20 frames, HDL-64E', cmd))
+        rows.append(('injected particle voxels removed: ' + ' / '.join(f for f, _ in kit),
+                     ' / '.join('%.1f %%' % v['recall'] for _, v in kit), 'KITTI 00 with 20 particles per frame', cmd))
+    wads = [(f, res['wads/' + f]['point']) for f in ('ratf', 'dror', 'dsor') if 'wads/' + f in res]
+    if wads:
+        rows.append(('point F1 on falling snow, each frame alone: ' + ' / '.join(f for f, _ in wads),
+                     ' / '.join('%.1f %%' % v['f1'] for _, v in wads), 'WADS 36, 10 frames, 32 beams', cmd))
+    return rows
 
 
 def report(res, a):

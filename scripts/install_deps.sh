@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake pkg-config git
+  build-essential cmake pkg-config git python3
   libpcl-dev libflann-dev liboctomap-dev libeigen3-dev
   libcli11-dev nlohmann-json3-dev libnanoflann-dev liblzf-dev
   libgtest-dev libgmock-dev libbenchmark-dev

@@ -11,18 +11,18 @@ same area). Runs the first 1,000 scans and the whole 10,000 separately and compa
     (OcTree::memoryUsage) over the same span;
   - the per-scan Total Iteration time around scan 1,000 and around scan 10,000 (median of the
     last 100 scans of each run).
-Writes a Markdown report (default docs/long_run.md).
+Writes a Markdown report (default docs/results/long_run.md) and its rows of docs/results/summary.md.
 
 Then, when bench/long_run_pairs is built, the same comparison without the machine's drift: the
 pipeline's state after 10,000 scans against its state after 1,000, timed on the same scans in
 alternating turns.
 
-usage: scripts/long_run.py [--build build] [--work DIR] [--out docs/long_run.md] [--loops 10]
+usage: python3 scripts/long_run.py [--build build] [--work DIR] [--out docs/results/long_run.md] [--loops 10]
                            [--pairs-tool build-bench/bench/long_run_pairs]
 """
 import argparse, csv, datetime, json, os, shutil, statistics, subprocess, sys, tempfile, time
 
-from script_common import built_tools, machine
+from script_common import ROOT, built_tools, git_commit, machine, write_summary
 
 def run(cmd):
     t0 = time.time()
@@ -31,12 +31,12 @@ def run(cmd):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--build", default="build")
+    ap.add_argument("--build", default=os.path.join(ROOT, "build"))
     ap.add_argument("--work", default=None)
-    ap.add_argument("--out", default="docs/long_run.md")
+    ap.add_argument("--out", default=os.path.join(ROOT, "docs", "results", "long_run.md"))
     ap.add_argument("--scans", type=int, default=1000)
     ap.add_argument("--loops", type=int, default=10)
-    ap.add_argument("--pairs-tool", default="build-bench/bench/long_run_pairs",
+    ap.add_argument("--pairs-tool", default=os.path.join(ROOT, "build-bench", "bench", "long_run_pairs"),
                     help="bench/long_run_pairs.cpp, built with -DARCFILTER_BUILD_BENCHMARKS=ON (skipped when absent)")
     ap.add_argument("--pair-runs", type=int, default=3)
     a = ap.parse_args()
@@ -77,15 +77,15 @@ def main():
     t_at_end = statistics.median(float(r["total_iteration_ms"]) for r in long_rows[-100:])
     map_growth = r2["map"] - r1["map"]
     time_ratio = t_at_end / t_at_1k
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    commit = git_commit()
     explained = abs(rss_growth - map_growth) <= 0.10 * max(rss_at_1k * 1024, 1)
     lines = [
         "# Long runs: memory and time stay flat",
         "",
-        f"Command: `python3 scripts/long_run.py --build {a.build} --scans {a.scans} --loops {a.loops}` "
-        f"(git {commit}, {datetime.date.today()}). Machine: {machine()}.",
+        f"Command: `python3 scripts/long_run.py --scans {a.scans} --loops {a.loops}` "
+        f"(commit {commit}, {datetime.date.today()}). Machine: {machine()}.",
         f"Input: `pcd_simulate --env 1 --seed 3 --scans {a.scans}` ({t_sim:.0f} s), looped {a.loops} times through a list "
-        f"file into a {a.scans * a.loops}-scan sequence; `pcd_filter` defaults (TPRF r 1.5 m, K 2, M 2, map at 1 m).",
+        f"file into a {a.scans * a.loops}-scan sequence; `pcd_filter` defaults (ratf, map at 1 m).",
         "",
         "| | after %d scans | after %d scans | growth |" % (a.scans, a.scans * a.loops),
         "| --- | --- | --- | --- |",
@@ -109,17 +109,15 @@ def main():
         "",
         "## Along the run",
         "",
-        "Median per block of 500 scans of the long run (ms): Total Iteration / Transient Buffer Update "
-        "(a copy of the scan's points, the plainest memory-bound stage):",
+        "Median Total Iteration per block of 500 scans of the long run (ms):",
         "",
-        "| scans | total iteration | buffer update |",
-        "| --- | --- | --- |",
+        "| scans | total iteration |",
+        "| --- | --- |",
     ]
     for b in range(0, len(long_rows), 500):
         blk = long_rows[b:b + 500]
-        lines.append("| %d-%d | %.3f | %.3f |" % (b, b + len(blk) - 1,
-                                                 statistics.median(float(r["total_iteration_ms"]) for r in blk),
-                                                 statistics.median(float(r["transient_buffer_update_ms"]) for r in blk)))
+        lines.append("| %d-%d | %.3f |" % (b, b + len(blk) - 1,
+                                          statistics.median(float(r["total_iteration_ms"]) for r in blk)))
     lines.append("")
     # The drift-free comparison: the state after LONG scans against the state after SHORT, on the
     # same input scans in alternating turns (see bench/long_run_pairs.cpp).
@@ -149,6 +147,10 @@ def main():
     else:
         lines += [f"{a.pairs_tool} not built (cmake -S . -B build-bench -DARCFILTER_BUILD_BENCHMARKS=ON && "
                   "cmake --build build-bench --target long_run_pairs); skipped.", ""]
+    write_summary("long_run.py", [
+        (f"resident memory growth from scan {a.scans:,} to {a.scans * a.loops:,} (the map's)",
+         f"{rss_growth / 2**20:+.2f} MiB ({map_growth / 2**20:+.2f} MiB)",
+         f"a {a.scans}-scan simulated flight looped {a.loops} times", "`python3 scripts/long_run.py`")])
     os.makedirs(os.path.dirname(a.out) or ".", exist_ok=True)
     open(a.out, "w").write("\n".join(lines))
     print("\n".join(lines))

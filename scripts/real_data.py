@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Score the filters on the real LiDAR frames in ../shared/data (issue 5, "Real data").
+"""Score the filters on the real LiDAR frames in ../shared/data.
 
     python3 scripts/real_data.py --out docs/results
 
@@ -35,7 +35,7 @@ WADS_CONFIGS = [
     ("ROR r=1.5 K=2 (default)", "ror", ["--filter", "ror", "--radius", "1.5", "--k", "2"]),
     ("LIOR r=1.5 K=2 I<10 (default)", "lior", ["--filter", "lior", "--radius", "1.5", "--k", "2", "--intensity-threshold", "10"]),
     ("TPRF r=1.5 K=2 M=1 (default, 1 scan)", "tprf", ["--filter", "tprf", "--radius", "1.5", "--k", "2", "--buffer-scans", "1"]),
-    # The range-adaptive baselines with their published parameters (include/arcfilter/dror.h, dsor.h).
+    # The range-adaptive baselines with their published parameters (include/arcfilter/filters/dror.h, dsor.h).
     ("DROR (published parameters)", "dror", ["--filter", "dror"]),
     ("DSOR (published parameters)", "dsor", ["--filter", "dsor"]),
 ]
@@ -72,7 +72,7 @@ PUBLISHED_WADS = [
     ("DSOR", 65.07, 95.60, None, "same table and source as the DROR row (the row cites Kurup and Bos 2021)"),
     ("LIOR", 82.7, 90.8, None,
      "secondary survey note (\"Precision ~82.7 %, Recall ~90.8 %\") with no primary source or protocol given: "
-     "unverified; its F1 matches the 86.6 quoted in issue 8"),
+     "unverified (F1 86.6)"),
 ]
 PUBLISHED_WADS_MISSING = ("ROR and SOR: no published point-level WADS figure was found in the material reachable "
                           "from this machine (Park et al.'s LIOR paper evaluates on its own data; the DDIOR paper, "

@@ -34,6 +34,8 @@ import shutil
 import subprocess
 import sys
 import tempfile
+
+from script_common import ROOT, write_summary
 import time
 from concurrent.futures import ThreadPoolExecutor
 
@@ -554,7 +556,7 @@ def write_readme(out, args, cmdline, wall, scans_used, envs, seeds, sweep_envs, 
         "- date: %s" % datetime.datetime.now().strftime("%Y-%m-%d %H:%M %Z").strip(),
         "- wall time: %.1f min" % (wall / 60.0),
         "- machine: %s, nproc %s, RAM %s, %s" % (m["cpu"], m["nproc"], m["ram"], m["os"]),
-        "- git commit: %s%s" % (commit, (" with uncommitted changes by others in: " + ", ".join(dirty)) if dirty else ""),
+        "- git commit: %s%s" % (commit, (" with uncommitted changes in: " + ", ".join(dirty)) if dirty else ""),
         "- pcd_filter binary built: %s" % bin_time,
         "- environments: %s; seeds: %s (%d per environment)" % (" ".join(map(str, envs)), " ".join(map(str, seeds)), len(seeds)),
         "- scans per flight: %s" % ", ".join("Env. %d: %d" % (e, scans_used[e]) for e in envs if e in scans_used),
@@ -685,6 +687,18 @@ def main():
                 parts.append("%s F1 %s (paper %s)" % (FILTERS[f][0], fmt(a["levels"]["voxel"]["f1"]), fmt(pv[1] if pv else None)))
         if parts:
             print("Env. %d r=1.5: %s" % (env, "; ".join(parts)))
+    if os.path.abspath(args.out) == os.path.join(ROOT, "docs", "results"):
+        rows = []
+        f1 = lambda env: agg.get((env, ("main", "tprf", 1.5)), {}).get("levels", {}).get("voxel", {}).get("f1")
+        paper = lambda env: PAPER_VI.get(env, {}).get("tprf", {}).get("f1", [None, None])[1]
+        if all(f1(e) is not None for e in args.envs):
+            rows.append(("voxel F1 of the paper's TPRF at r = 1.5 m, env %s (the paper's)" % " / ".join(map(str, args.envs)),
+                         " / ".join("%.1f %%" % f1(e) for e in args.envs) + " (" +
+                         " / ".join("%.1f" % paper(e) if paper(e) is not None else "-" for e in args.envs) + ")",
+                         "full Table III flights, %d seeds each, simulated" % len(seeds),
+                         "`python3 scripts/reproduce_paper.py --out docs/results --seeds %d --sweep-envs 1 --sweep-seeds 1`"
+                         % len(seeds)))
+        write_summary("reproduce_paper.py", rows)
     return 0
 
 

@@ -7,21 +7,13 @@ and metrics written) and the map alone. Wall time is taken around each process. 
 the two thread counts are compared byte for byte. The machine's speed drifts between runs, so
 the runs alternate and the report gives each pair's ratio and their median.
 
-Writes a Markdown report (default docs/threads.md).
+Writes a Markdown report (default docs/results/threads.md) and its rows of docs/results/summary.md.
 
-usage: scripts/threads_speedup.py [--build build] [--scans 400] [--reps 7] [--out docs/threads.md]
+usage: python3 scripts/threads_speedup.py [--build build] [--scans 400] [--reps 9] [--out docs/results/threads.md]
 """
 import argparse, datetime, filecmp, json, os, shutil, statistics, subprocess, sys, tempfile, time
 
-from script_common import built_tools, machine
-
-
-def git_rev():
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+from script_common import ROOT, built_tools, git_commit, machine, write_summary
 
 
 def timed(cmd, metrics):
@@ -47,10 +39,10 @@ def same_tree(a, b):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--build", default="build")
+    ap.add_argument("--build", default=os.path.join(ROOT, "build"))
     ap.add_argument("--scans", type=int, default=400)
-    ap.add_argument("--reps", type=int, default=7)
-    ap.add_argument("--out", default="docs/threads.md")
+    ap.add_argument("--reps", type=int, default=9)
+    ap.add_argument("--out", default=os.path.join(ROOT, "docs", "results", "threads.md"))
     a = ap.parse_args()
     sim, flt = built_tools(a.build, ("pcd_simulate", "pcd_filter"), "threads_speedup.py")
     work = tempfile.mkdtemp(prefix="arcfilter_threads_")
@@ -109,8 +101,8 @@ def main():
     lines = [
         "# pcd_filter with two threads",
         "",
-        f"Command: `python3 scripts/threads_speedup.py --build {a.build} --scans {a.scans} --reps {a.reps}` "
-        f"(git {git_rev()}, {datetime.date.today().isoformat()}). Machine: {machine()}.",
+        f"Command: `python3 scripts/threads_speedup.py --scans {a.scans} --reps {a.reps}` "
+        f"(commit {git_commit()}, {datetime.date.today().isoformat()}). Machine: {machine()}.",
         f"Input: `pcd_simulate --env 1 --seed 3 --scans {a.scans}`; `pcd_filter` defaults (ratf, map at 1 m).",
         "",
         "With `--threads 2` one thread filters. The other reads, parses and moves the next scans to",
@@ -121,7 +113,7 @@ def main():
         "The runs alternate between 1 and 2 threads; each ratio is taken per pair (1 / 2 threads).",
         "",
         "*Process* is the wall time around the whole process, which includes loading its shared",
-        "libraries (PCL, OctoMap: about 10 ms here since pcd_filter stopped linking pcl_io and VTK), serial; *pipeline* is the run's own wall time",
+        "libraries (PCL and OctoMap, not pcl_io or VTK), serial; *pipeline* is the run's own wall time",
         "from its metrics (`wall_s`: first read to map written). CPU is user + system time of the process.",
         "",
         "| set-up | process, 1 / 2 threads (s) | process speed-up, median (range) | pipeline, 1 / 2 threads (s) | pipeline speed-up, median (range) | CPU, 1 / 2 threads (s) | outputs identical |",
@@ -146,6 +138,13 @@ def main():
     with open(a.out, "w") as f:
         f.write("\n".join(lines))
     print("\n".join(lines))
+    summary = []
+    for (name, w1, w2, r, lo, hi, *_), (_, p, e, elo, ehi, hw) in zip(rows, ceilings):
+        if name.startswith("main job"):
+            summary.append(("`--threads 2` against 1 thread (the hardware's own ceiling)",
+                            f"{r:.2f}x ({hw:.2f}x)", f"{a.scans}-scan simulated flight, main job, median of {a.reps}",
+                            "`python3 scripts/threads_speedup.py`"))
+    write_summary("threads_speedup.py", summary)
     if not all(row[-1] for row in rows):
         sys.exit("threads_speedup.py: outputs differ between 1 and 2 threads")
 

@@ -52,6 +52,38 @@ add_test(NAME package.downstream_find_package
           -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run_package_test.cmake)
 set_tests_properties(package.downstream_find_package PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
 
+find_package(Python3 COMPONENTS Interpreter)
+
+# Every include path of arcfilter 0.1 still compiles (each forwards to its header's new place).
+set(old_includes "")
+list(LENGTH ARCFILTER_DEPRECATED_HEADERS n)
+math(EXPR last "${n} - 1")
+foreach(i RANGE 0 ${last} 2)
+  list(GET ARCFILTER_DEPRECATED_HEADERS ${i} old)
+  string(APPEND old_includes "#include <arcfilter/${old}>\n")
+endforeach()
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/old_include_paths.cpp
+     CONTENT "${old_includes}int main () { return arcfilter::SequenceReader::naturalLess (\"2\", \"10\") ? 0 : 1; }\n")
+add_executable(test_old_include_paths ${CMAKE_CURRENT_BINARY_DIR}/old_include_paths.cpp)
+target_link_libraries(test_old_include_paths PRIVATE arcfilter::arcfilter)
+target_compile_definitions(test_old_include_paths PRIVATE ARCFILTER_NO_DEPRECATED_INCLUDE_WARNING)
+add_test(NAME include.old_paths_forward COMMAND test_old_include_paths)
+
+# The manual against the project: every documented option exists in its tool's --help, every
+# relative link resolves, the README's results table is docs/results/summary.md, no file speaks
+# of how the project was built, and docs/cli.md is what the tools' --help print.
+if(Python3_Interpreter_FOUND)
+  foreach(check links results history)
+    add_test(NAME docs.${check} COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_docs.py ${check})
+  endforeach()
+  if(TARGET pcd_filter AND TARGET pcd_evaluate AND TARGET pcd_snapshot AND TARGET pcd_simulate AND TARGET pcd_inject_arcs)
+    add_test(NAME docs.options COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_docs.py options
+             --build ${PROJECT_BINARY_DIR})
+    add_test(NAME docs.cli_matches_help COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/cli_docs.py
+             --build ${PROJECT_BINARY_DIR} --check)
+  endif()
+endif()
+
 # The README shows examples/pipeline.cpp verbatim.
 add_test(NAME readme.example_matches_source
   COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md
@@ -70,8 +102,7 @@ endif()
 option(ARCFILTER_FUZZ "Also build the libFuzzer binaries (needs clang)" OFF)
 add_subdirectory(${PROJECT_SOURCE_DIR}/fuzz ${CMAKE_BINARY_DIR}/fuzz)
 
-# The experiment runner (scripts/reproduce_paper.py) on a tiny configuration (issue 5).
-find_package(Python3 COMPONENTS Interpreter)
+# The experiment runner (scripts/reproduce_paper.py) on a tiny configuration.
 if(Python3_Interpreter_FOUND AND TARGET pcd_simulate AND TARGET pcd_filter AND TARGET pcd_evaluate)
   add_test(NAME reproduce_paper.tiny
     COMMAND ${CMAKE_COMMAND} -DPYTHON=${Python3_EXECUTABLE}

@@ -1,4 +1,4 @@
-// The bad-input matrix of docs/bad_inputs.md: every row is one case here, run through pcd_filter.
+// The bad-input matrix of docs/reliability.md: every row is one case here, run through pcd_filter.
 // Across all of them: no crash, one clear line naming the file and the problem, and nothing
 // written before the failure left invalid.
 #include <arcfilter/point_types.h>
@@ -317,8 +317,8 @@ INSTANTIATE_TEST_SUITE_P (Matrix, BadInput, ::testing::Range<std::size_t> (0, ca
 
 TEST (BadInputDocs, EveryCaseIsInTheTable)
 {
-  const std::string doc = readAll (fs::path (ARCFILTER_SOURCE_DIR) / "docs" / "bad_inputs.md");
-  ASSERT_FALSE (doc.empty ()) << "docs/bad_inputs.md missing";
+  const std::string doc = readAll (fs::path (ARCFILTER_SOURCE_DIR) / "docs" / "reliability.md");
+  ASSERT_FALSE (doc.empty ()) << "docs/reliability.md missing";
   for (const auto &c : cases ())
-    EXPECT_NE (doc.find ("`" + c.id + "`"), std::string::npos) << c.id << " is not in docs/bad_inputs.md";
+    EXPECT_NE (doc.find ("`" + c.id + "`"), std::string::npos) << c.id << " is not in docs/reliability.md";
 }

@@ -1,5 +1,5 @@
 // DROR (Charron et al. 2018): hand-built rings with known answers.
-#include <arcfilter/dror.h>
+#include <arcfilter/filters/dror.h>
 #include <arcfilter/point_types.h>
 
 #include <cmath>

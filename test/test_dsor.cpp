@@ -1,5 +1,5 @@
 // DSOR (Kurup and Bos 2021): hand-built clouds with known answers.
-#include <arcfilter/dsor.h>
+#include <arcfilter/filters/dsor.h>
 #include <arcfilter/point_types.h>
 
 #include <cmath>

@@ -1,4 +1,4 @@
-#include <arcfilter/evaluation.h>
+#include <arcfilter/evaluation/evaluation.h>
 
 #include <cmath>
 #include <map>

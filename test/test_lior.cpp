@@ -1,7 +1,7 @@
 // pcl::RadiusOutlierRemoval<arcfilter::PointXYZIL> is compiled here, as PCL requires for custom types;
 // it also exercises arcfilter's header-only path (impl/*.hpp pulled in by PCL_NO_PRECOMPILE).
 #define PCL_NO_PRECOMPILE
-#include <arcfilter/lior.h>
+#include <arcfilter/filters/lior.h>
 #include <arcfilter/point_types.h>
 
 #include <limits>

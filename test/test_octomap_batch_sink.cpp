@@ -1,4 +1,4 @@
-#include <arcfilter/octomap_batch_sink.h>
+#include <arcfilter/map/octomap_batch_sink.h>
 
 #include <cmath>
 #include <filesystem>

@@ -1,4 +1,4 @@
-#include <arcfilter/pose_file.h>
+#include <arcfilter/io/pose_file.h>
 
 #include <cmath>
 #include <stdexcept>

@@ -1,6 +1,6 @@
 // Range-aware temporal filter: one hand-built case with a known answer per rule.
 #include <arcfilter/point_types.h>
-#include <arcfilter/range_aware_temporal_filter.h>
+#include <arcfilter/filters/range_aware_temporal_filter.h>
 
 #include <cmath>
 #include <limits>

@@ -2,7 +2,7 @@
 // it also exercises arcfilter's header-only path (impl/*.hpp pulled in by PCL_NO_PRECOMPILE).
 #define PCL_NO_PRECOMPILE
 #include <arcfilter/point_types.h>
-#include <arcfilter/ror.h>
+#include <arcfilter/filters/ror.h>
 
 #include <limits>
 

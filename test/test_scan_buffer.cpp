@@ -1,4 +1,4 @@
-#include <arcfilter/scan_buffer.h>
+#include <arcfilter/filters/scan_buffer.h>
 
 #include <stdexcept>
 

@@ -1,6 +1,6 @@
-#include <arcfilter/pcd_sequence_writer.h>
-#include <arcfilter/scan_prefetcher.h>
-#include <arcfilter/sequence_reader.h>
+#include <arcfilter/io/pcd_sequence_writer.h>
+#include <arcfilter/io/scan_prefetcher.h>
+#include <arcfilter/io/sequence_reader.h>
 
 #include <atomic>
 #include <chrono>

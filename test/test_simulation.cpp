@@ -1,4 +1,4 @@
-// Tests of the power-line flight simulator (issue 3): measured statistics of the generated data
+// Tests of the power-line flight simulator: measured statistics of the generated data
 // against the paper's targets, determinism, the noise-free twin, and PCD round trips.
 #define PCL_NO_PRECOMPILE
 #include <arcfilter/point_types.h>

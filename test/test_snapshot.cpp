@@ -335,6 +335,48 @@ TEST_F (SnapshotTest, SeparateFilesAndLegendWithCounts)
   EXPECT_NE (r.out.find ("after: 2700 points"), std::string::npos) << r.out;
 }
 
+/** Columns and rows of \a img holding a pixel that is not the background (the corner pixel). */
+static void
+foregroundExtent (const Image &img, int &x0, int &x1, int &y0, int &y1)
+{
+  const unsigned char *bg = img.at (0, 0);
+  x0 = img.w, x1 = -1, y0 = img.h, y1 = -1;
+  for (int y = 0; y < img.h; ++y)
+    for (int x = 0; x < img.w; ++x)
+    {
+      const unsigned char *c = img.at (x, y);
+      if (c[0] != bg[0] || c[1] != bg[1] || c[2] != bg[2])
+        x0 = std::min (x0, x), x1 = std::max (x1, x), y0 = std::min (y0, y), y1 = std::max (y1, y);
+    }
+}
+
+TEST_F (SnapshotTest, TheDataFillsThePanel)
+{
+  // A 100 m x 4 m strip of ground along the diagonal, as a flight's ground track looks from
+  // above: its bounding box is 25 times its area, so framing the box left most of the picture empty.
+  fs::create_directories (dir_ / "strip");
+  pcl::PointCloud<pcl::PointXYZ> strip;
+  for (float a = 0.f; a <= 100.f; a += 0.25f)
+    for (float b = -2.f; b <= 2.f; b += 0.25f)
+      strip.push_back (pcl::PointXYZ (0.7071f * (a - b), 0.7071f * (a + b), 0.f));
+  ASSERT_EQ (pcl::io::savePCDFileBinary ((dir_ / "strip" / "0.pcd").string (), strip), 0);
+  for (const std::string view : {"iso", "top"})
+  {
+    const RunResult r = snapshot (p ("strip") + " -o " + p ("strip_" + view + ".png") +
+                                  " --width 600 --height 400 --no-legend --view " + view);
+    ASSERT_EQ (r.rc, 0) << r.err;
+    const Image img = readPng (dir_ / ("strip_" + view + ".png"));
+    int x0, x1, y0, y1;
+    foregroundExtent (img, x0, x1, y0, y1);
+    ASSERT_GE (x1, x0) << view;
+    // The limiting dimension is filled to within the 3 % margins.
+    const double fill = std::max ((x1 - x0 + 1.0) / img.w, (y1 - y0 + 1.0) / img.h);
+    EXPECT_GE (fill, 0.9) << view << ": the strip spans " << x1 - x0 + 1 << " x " << y1 - y0 + 1 << " px";
+    EXPECT_GE (x0, 1) << view << ": nothing is cut at the left";
+    EXPECT_LE (x1, img.w - 2) << view << ": nothing is cut at the right";
+  }
+}
+
 TEST_F (SnapshotTest, UnlabelledDataShowsTheRemovedPointsRed)
 {
   const RunResult r = snapshot (p ("raw_nolabel") + " " + p ("filtered_nolabel") + " -o " + p ("nolabel.png") +

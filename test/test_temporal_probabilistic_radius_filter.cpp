@@ -1,5 +1,5 @@
 #include <arcfilter/point_types.h>
-#include <arcfilter/temporal_probabilistic_radius_filter.h>
+#include <arcfilter/filters/temporal_probabilistic_radius_filter.h>
 
 #include <algorithm>
 #include <cmath>

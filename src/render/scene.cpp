@@ -2,7 +2,7 @@
 // OctoMaps (occupied leaves). No VTK here.
 #include <arcfilter/impl/mute_stderr.hpp>
 #include <arcfilter/render/scene.h>
-#include <arcfilter/sequence_reader.h>
+#include <arcfilter/io/sequence_reader.h>
 
 #include <algorithm>
 #include <cctype>

@@ -1,7 +1,7 @@
 // Off-screen VTK rendering of snapshot panels to PNG. The only translation unit with VTK headers.
 #include <arcfilter/render/snapshot.h>
 #include <arcfilter/render/xvfb_guard.h>
-#include <arcfilter/sequence_reader.h>
+#include <arcfilter/io/sequence_reader.h>
 
 #include <algorithm>
 #include <cctype>
@@ -11,6 +11,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <iomanip>
+#include <limits>
 #include <sstream>
 #include <unordered_map>
 
@@ -168,7 +170,17 @@ namespace arcfilter
         Eigen::Vector3d lo{-1, -1, -1}, hi{1, 1, 1};
         Eigen::Vector3d axis{1, 0, 0};   // principal horizontal axis
         double along_lo = -1, along_hi = 1, across = 1, vertical_lo = -1, vertical_hi = 1;
+        std::vector<Eigen::Vector3f> sample;  // up to 200k of the points and voxel centres
+        double voxel_half = 0;                // half the largest voxel
       };
+
+      /** The viewport's margins (fractions) that text and the colour bar take, for the camera. */
+      struct Margins
+      {
+        double top = 0.03, bottom = 0.03, right = 0.03;
+      };
+
+      int legendFont (int panel_h) { return std::clamp (panel_h / 28, 12, 48); }
 
       Framing
       computeFraming (const std::vector<const Scene *> &scenes, ColorMode color)
@@ -259,12 +271,14 @@ namespace arcfilter
         f.across = std::max (percentile (b, qhi) - percentile (b, qlo), 0.05 * big) + 2 * vox;
         f.vertical_lo = f.lo.z ();
         f.vertical_hi = f.hi.z ();
+        f.voxel_half = vox;
+        f.sample = std::move (sample);
         return f;
       }
 
-      /** Set \a cam for the preset so the framing box fits a viewport of \a aspect (w / h). */
+      /** Set \a cam for the preset so the data fills a viewport of \a aspect (w / h) inside \a m. */
       void
-      setupCamera (vtkCamera *cam, ViewPreset view, const Framing &f, double aspect)
+      setupCamera (vtkCamera *cam, ViewPreset view, const Framing &f, double aspect, const Margins &m)
       {
         const Eigen::Vector3d center = 0.5 * (f.lo + f.hi);
         const double radius = 0.5 * (f.hi - f.lo).norm ();
@@ -300,21 +314,48 @@ namespace arcfilter
         dir.normalize ();
         const Eigen::Vector3d right = dir.cross (up).normalized ();
         const Eigen::Vector3d true_up = right.cross (dir).normalized ();
-        double half_w = 0, half_h = 0;
-        for (int corner = 0; corner < 8; ++corner)
+        // The extent of the points as the camera sees them (robust percentiles of their projection),
+        // not of their bounding box: a flight's diagonal strip of ground fills a third of its box's.
+        double wlo = 0, whi = 0, hlo = 0, hhi = 0;
+        if (f.sample.empty ())
         {
-          const Eigen::Vector3d p ((corner & 1) ? f.hi.x () : f.lo.x (), (corner & 2) ? f.hi.y () : f.lo.y (),
-                                   (corner & 4) ? f.hi.z () : f.lo.z ());
-          half_w = std::max (half_w, std::abs (right.dot (p - center)));
-          half_h = std::max (half_h, std::abs (true_up.dot (p - center)));
+          wlo = hlo = std::numeric_limits<double>::max ();
+          whi = hhi = std::numeric_limits<double>::lowest ();
+          for (int corner = 0; corner < 8; ++corner)
+          {
+            const Eigen::Vector3d p ((corner & 1) ? f.hi.x () : f.lo.x (), (corner & 2) ? f.hi.y () : f.lo.y (),
+                                     (corner & 4) ? f.hi.z () : f.lo.z ());
+            wlo = std::min (wlo, right.dot (p)), whi = std::max (whi, right.dot (p));
+            hlo = std::min (hlo, true_up.dot (p)), hhi = std::max (hhi, true_up.dot (p));
+          }
         }
+        else
+        {
+          std::vector<float> u (f.sample.size ()), v (f.sample.size ());
+          for (std::size_t i = 0; i < f.sample.size (); ++i)
+          {
+            u[i] = static_cast<float> (right.dot (f.sample[i].cast<double> ()));
+            v[i] = static_cast<float> (true_up.dot (f.sample[i].cast<double> ()));
+          }
+          const bool robust = f.sample.size () > 2000;
+          const double qlo = robust ? 0.002 : 0.0, qhi = robust ? 0.998 : 1.0;
+          wlo = percentile (u, qlo) - f.voxel_half, whi = percentile (u, qhi) + f.voxel_half;
+          hlo = percentile (v, qlo) - f.voxel_half, hhi = percentile (v, qhi) + f.voxel_half;
+        }
+        const double big = std::max ({whi - wlo, hhi - hlo, 1e-3});
+        const double half_w = 0.5 * std::max (whi - wlo, 0.05 * big), half_h = 0.5 * std::max (hhi - hlo, 0.05 * big);
+        const double band_h = std::max (0.2, 1.0 - m.top - m.bottom), band_w = std::max (0.2, 1.0 - 0.03 - m.right);
+        const double scale = std::max (half_h / band_h, half_w / (aspect * band_w));
+        // The data's centre goes to the middle of the band the margins leave.
+        const double yc = m.bottom + 0.5 * band_h, xc = 0.03 + 0.5 * band_w;
+        const Eigen::Vector3d data_c = right * (0.5 * (wlo + whi)) + true_up * (0.5 * (hlo + hhi)) + dir * dir.dot (center);
+        const Eigen::Vector3d focal = data_c - true_up * ((yc - 0.5) * 2.0 * scale) - right * ((xc - 0.5) * 2.0 * scale * aspect);
         const double dist = 4.0 * radius + 1.0;
-        const Eigen::Vector3d pos = center - dir * dist;
+        const Eigen::Vector3d pos = focal - dir * dist;
         cam->ParallelProjectionOn ();
-        // Room at the top for the labels and at the bottom for the legend.
-        cam->SetParallelScale (std::max (half_h * 1.22, half_w / aspect * 1.35));
+        cam->SetParallelScale (scale);
         cam->SetPosition (pos.x (), pos.y (), pos.z ());
-        cam->SetFocalPoint (center.x (), center.y (), center.z ());
+        cam->SetFocalPoint (focal.x (), focal.y (), focal.z ());
         cam->SetViewUp (true_up.x (), true_up.y (), true_up.z ());
         cam->SetClippingRange (std::max (0.01, dist - 2.0 * radius), dist + 2.0 * radius);
       }
@@ -492,6 +533,7 @@ namespace arcfilter
         std::string label;                       // "before", "after", or ""
         const std::vector<std::uint8_t> *removed = nullptr;
         const Scene *before = nullptr;           // for the after panel's "removed" counts
+        const Scene *after = nullptr;            // for the before panel's exact "removed" count
         bool is_before_of_two = false;
       };
 
@@ -509,20 +551,21 @@ namespace arcfilter
           r->AddActor (voxelActor (s, f, panel_h / (2.0 * std::max (parallel_scale, 1e-6))));
         if (!o.legend)
           return;
-        const int font = std::clamp (panel_h / 42, 11, 40);
+        const int font = legendFont (panel_h);
         const double line = 1.35 * font / panel_h;
-        // Header: panel name and inputs.
-        std::string head = panel.label.empty () || panel.label == s.name ? s.name : panel.label + ": " + s.name;
-        if (head.size () > 70)
-          head = head.substr (0, 67) + "...";
+        // Header: the panel's name (its label when given: the input's name is in the title).
+        std::string head = panel.label.empty () ? s.name : panel.label;
+        if (head.size () > 60)
+          head = head.substr (0, 57) + "...";
         const double top = o.title.empty () ? 0.975 : 0.975 - 1.6 * line;
         r->AddActor2D (text (head, font + 2, kText, 0.02, top, true, VTK_TEXT_LEFT, VTK_TEXT_TOP));
 
-        // Legend lines, bottom up.
+        // Legend lines, bottom up. With labels and two panels each colour is named once, in the
+        // before panel, and the after panel gives its counts in plain text.
         std::vector<std::pair<std::string, RGB>> lines;
         std::string what;
         if (s.pcd_files > 0)
-          what = withCommas (s.total_points) + " points in " + withCommas (s.pcd_files) +
+          what = withCommas (s.total_points) + " points, " + withCommas (s.pcd_files) +
                  (s.pcd_files == 1 ? " scan" : " scans");
         if (!s.voxels.empty ())
         {
@@ -540,50 +583,52 @@ namespace arcfilter
         lines.emplace_back (what, kText);
         if (s.pcd_files > 0)
         {
-          const Scene *b = panel.before;
+          const Scene *b = panel.before, *a = panel.after;
+          auto real = [] (const Scene &x) { return x.total_points - x.arc_points; };
+          auto less = [] (std::size_t from, std::size_t to) { return from >= to ? from - to : 0; };
           if (f.color == ColorMode::Label)
           {
-            if (s.has_label)
+            if (s.has_label && b && b->has_label)
             {
-              std::string arc = "arc (label 1): " + withCommas (s.arc_points);
-              std::string real = "structure: " + withCommas (s.total_points - s.arc_points);
-              if (b && b->has_label)
-              {
-                const std::size_t ba = b->arc_points, br = b->total_points - b->arc_points;
-                const std::size_t sr = s.total_points - s.arc_points;
-                arc += "   (" + withCommas (ba >= s.arc_points ? ba - s.arc_points : 0) + " removed)";
-                real += "   (" + withCommas (br >= sr ? br - sr : 0) + " removed)";
-              }
-              lines.emplace_back (arc, s.arc_points > 0 ? kArc : kStructure);
-              lines.emplace_back (real, kStructure);
-              if (panel.is_before_of_two && counts[2] > 0)
-                lines.emplace_back ("structure removed by the filter: " + withCommas (counts[2] * s.subsample_step) +
+              const std::size_t arcs_gone = less (b->arc_points, s.arc_points);
+              std::ostringstream arc;
+              arc << "arcs removed: " << withCommas (arcs_gone) << " of " << withCommas (b->arc_points);
+              if (b->arc_points > 0)
+                arc << " (" << std::fixed << std::setprecision (1) << 100.0 * arcs_gone / b->arc_points << " %)";
+              lines.emplace_back (arc.str (), kText);
+              lines.emplace_back ("structure removed: " + withCommas (less (real (*b), real (s))) + " of " +
+                                  withCommas (real (*b)), kText);
+            }
+            else if (s.has_label)
+            {
+              lines.emplace_back ("arc (label 1): " + withCommas (s.arc_points), kArc);
+              lines.emplace_back ("structure: " + withCommas (real (s)), kStructure);
+              // Exact when the after panel has labels too; else counted on the points drawn.
+              if (a && a->has_label && less (real (s), real (*a)) > 0)
+                lines.emplace_back ("structure the filter removed: " + withCommas (less (real (s), real (*a))),
+                                    kRemovedStructure);
+              else if (panel.is_before_of_two && counts[2] > 0)
+                lines.emplace_back ("structure the filter removed: " + withCommas (counts[2] * s.subsample_step) +
                                     (s.subsample_step > 1 ? " (est.)" : ""), kRemovedStructure);
             }
             else if (panel.is_before_of_two)
             {
-              lines.emplace_back ("removed by the filter: " + withCommas (counts[0] * s.subsample_step) +
-                                  (s.subsample_step > 1 ? " (est.)" : ""), counts[0] > 0 ? kArc : kStructure);
-              lines.emplace_back ("kept: " + withCommas (counts[1] * s.subsample_step) +
-                                  (s.subsample_step > 1 ? " (est.)" : ""), kStructure);
+              const std::size_t gone = a ? less (s.total_points, a->total_points) : counts[0] * s.subsample_step;
+              lines.emplace_back ("removed by the filter: " + withCommas (gone) +
+                                  (!a && s.subsample_step > 1 ? " (est.)" : ""), gone > 0 ? kArc : kStructure);
+              lines.emplace_back ("kept: " + withCommas (a ? a->total_points : counts[1] * s.subsample_step) +
+                                  (!a && s.subsample_step > 1 ? " (est.)" : ""), kStructure);
             }
             else if (b)
-            {
-              const std::size_t gone = b->total_points >= s.total_points ? b->total_points - s.total_points : 0;
-              lines.emplace_back ("kept: " + withCommas (s.total_points) + "   (" + withCommas (gone) + " removed)",
-                                  kStructure);
-            }
+              lines.emplace_back ("kept: " + withCommas (s.total_points) + " of " + withCommas (b->total_points), kText);
           }
           else
           {
             if (s.has_label)
               lines.emplace_back ("arc (label 1): " + withCommas (s.arc_points) + ", structure: " +
-                                  withCommas (s.total_points - s.arc_points), kText);
+                                  withCommas (real (s)), kText);
             if (b)
-            {
-              const std::size_t gone = b->total_points >= s.total_points ? b->total_points - s.total_points : 0;
-              lines.emplace_back ("removed by the filter: " + withCommas (gone), kText);
-            }
+              lines.emplace_back ("removed by the filter: " + withCommas (less (b->total_points, s.total_points)), kText);
           }
         }
         for (std::size_t i = 0; i < lines.size (); ++i)
@@ -630,8 +675,23 @@ namespace arcfilter
         const int n = static_cast<int> (panels.size ());
         const int panel_w = w / n;
         const double aspect = static_cast<double> (panel_w) / h;
+        Margins m;
+        if (o.legend)
+        {
+          const double line = 1.35 * legendFont (h) / h;
+          // At most: what is drawn, then three lines of counts for scans.
+          std::size_t rows = 1;
+          for (const auto &p : panels)
+            rows = std::max<std::size_t> (rows, p.scene->pcd_files > 0 ? (f.color == ColorMode::Label ? 4 : 3) : 1);
+          m.top = (o.title.empty () ? 0.0 : 2.2 * std::clamp (h / 30, 13, 56) / h) + 2.0 * line;
+          m.bottom = 0.03 + line * static_cast<double> (rows);
+          bool continuous = false;
+          for (const auto &p : panels)
+            continuous = continuous || !p.scene->voxels.empty () || (!p.scene->points.empty () && f.color != ColorMode::Label);
+          m.right = continuous ? 0.13 : 0.03;
+        }
         auto camera = make<vtkCamera> ();
-        setupCamera (camera, o.view, f, aspect);
+        setupCamera (camera, o.view, f, aspect, m);
 
         OutputCapture capture;
         auto win = make<vtkRenderWindow> ();
@@ -804,7 +864,10 @@ namespace arcfilter
           panels[0].removed = &removed;
         panels[0].is_before_of_two = true;
         if (!scenes[0].points.empty () && !scenes[1].points.empty ())
+        {
           panels[1].before = &scenes[0];
+          panels[0].after = &scenes[1];
+        }
       }
 
       // Load first, then the display: a bad input never starts a server.

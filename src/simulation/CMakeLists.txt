@@ -1,4 +1,4 @@
-# arcfilter::simulation: the power-line flight simulator behind pcd_simulate (issue 3).
+# arcfilter::simulation: the power-line flight simulator behind pcd_simulate.
 find_package(nlohmann_json 3 REQUIRED)
 
 add_library(arcfilter_simulation

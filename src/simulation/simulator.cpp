@@ -1,7 +1,7 @@
 // The flight simulator: scans, arc injection, PCD + manifest output.
 #define PCL_NO_PRECOMPILE
 #include <arcfilter/simulation/simulator.h>
-#include <arcfilter/pcd_sequence_writer.h>
+#include <arcfilter/io/pcd_sequence_writer.h>
 
 
 #include <algorithm>

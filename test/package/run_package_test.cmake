@@ -28,3 +28,4 @@ run(${CMAKE_COMMAND} -S ${SOURCE_DIR}/test/package -B ${WORK_DIR}/build
     "-DCMAKE_CXX_FLAGS=${CXX_FLAGS}" "-DCMAKE_EXE_LINKER_FLAGS=${LINKER_FLAGS}")
 run(${CMAKE_COMMAND} --build ${WORK_DIR}/build -j 2)
 run(${WORK_DIR}/build/pipeline)
+run(${WORK_DIR}/build/old_include_paths)

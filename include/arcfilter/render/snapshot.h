@@ -5,7 +5,7 @@
 #include <vector>
 
 #include <arcfilter/render/render_error.h>
-#include <arcfilter/sequence_reader.h>  // arcfilter::InputError
+#include <arcfilter/io/sequence_reader.h>  // arcfilter::InputError
 #include <arcfilter/render/scene.h>
 #include <arcfilter/render/snapshot_options.h>
 

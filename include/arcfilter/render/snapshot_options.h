@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include <arcfilter/pose_file.h>
+#include <arcfilter/io/pose_file.h>
 
 namespace arcfilter
 {

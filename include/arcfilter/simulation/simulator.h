@@ -64,7 +64,7 @@ namespace arcfilter
       int arc_voxels = 0;    ///< of which contain an arc point
     };
 
-    /** \brief A power-line LiDAR flight with ground-truth arc labels (issue 3).
+    /** \brief A power-line LiDAR flight with ground-truth arc labels.
       *
       * Wires an Environment (scene), a Flight (poses), a Vlp16 (ray casting) and an ArcModel.
       * Each scan is a pure function of (config, index): scans can be made in any order and in

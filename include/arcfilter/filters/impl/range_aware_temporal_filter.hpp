@@ -1,0 +1,394 @@
+#pragma once
+
+#include <arcfilter/impl/grow.hpp>
+#include <arcfilter/filters/range_aware_temporal_filter.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <pcl/type_traits.h>
+
+namespace arcfilter
+{
+  namespace detail
+  {
+    // R7 reads the intensity only of point types that have one.
+    template <typename PointT> inline float
+    ratfIntensity (const PointT &p)
+    {
+      if constexpr (pcl::traits::has_intensity_v<PointT>)
+        return p.intensity;
+      else
+        return std::numeric_limits<float>::infinity ();
+    }
+  }
+}
+
+template <typename PointT> std::uint32_t
+arcfilter::RangeAwareTemporalFilter<PointT>::persistenceScans () const
+{
+  return static_cast<std::uint32_t> (std::max (1.0, std::ceil (tau_persist_ * sensor_.scan_rate - 1e-9)));
+}
+
+template <typename PointT> double
+arcfilter::RangeAwareTemporalFilter<PointT>::weakThreshold (double rho) const
+{
+  if (!(weak_reference_range_ > 0.0))
+    return weak_intensity_;
+  const double q = weak_reference_range_ / std::max (rho, 1e-3);
+  return weak_intensity_ * q * q;
+}
+
+template <typename PointT> int
+arcfilter::RangeAwareTemporalFilter<PointT>::weakSupport (double rho) const
+{
+  // Returns of one ring within R(rho) on one side of a point: what the end of a scan line has.
+  const double step = std::max (rho, 1e-3) * sensor_.azimuth_step;
+  const double line = std::floor (supportRadius (rho) / step + 1e-9);
+  return static_cast<int> (std::max (static_cast<double> (weak_k_), std::min (line, 1000.0)));
+}
+
+template <typename PointT> void
+arcfilter::RangeAwareTemporalFilter<PointT>::reset ()
+{
+  scan_ = 0;
+  map_.clear ();
+  free_space_veto_.clear ();
+  tracks_.clear ();
+}
+
+template <typename PointT> std::size_t
+arcfilter::RangeAwareTemporalFilter<PointT>::confirmedVoxels () const
+{
+  return map_.confirmed ();
+}
+
+template <typename PointT> void
+arcfilter::RangeAwareTemporalFilter<PointT>::prefetchVoxelAhead (const pcl::Indices &todo,
+                                                                 const std::vector<std::uint64_t> &keys,
+                                                                 std::size_t j) const
+{
+  constexpr std::size_t kAhead = 8;
+  if (j + kAhead >= todo.size ())
+    return;
+  const auto index = todo[j + kAhead];
+  if (index >= 0 && static_cast<std::size_t> (index) < keys.size ())
+    map_.prefetch (keys[index]);
+}
+
+template <typename PointT> void
+arcfilter::RangeAwareTemporalFilter<PointT>::prepare (const PointCloud &cloud, Prepared &out) const
+{
+  const std::size_t n = cloud.size ();
+  out.cloud = &cloud;
+  out.size = n;
+  out.cell = supportCell ();
+  out.voxel = voxel_;
+  out.support = support_;
+  // The finite points of the whole scan: the support and the range image use all of them.
+  out.ids.clear ();
+  detail::reserveWithRoom (out.ids, n);
+  for (std::size_t i = 0; i < n; ++i)
+  {
+    const PointT &p = cloud[i];
+    if (std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z))
+      out.ids.push_back (static_cast<std::uint32_t> (i));
+  }
+  detail::reserveWithRoom (out.keys, n);
+  out.keys.assign (n, 0);
+  for (const auto i : out.ids)
+  {
+    out.keys[i] = ratf::VoxelMap::keyOf (cloud[i].getVector3fMap (), voxel_);
+  }
+  // R1's grid holds every finite return of the scan. Its cell is R at the arc reach, so one layer
+  // of cells covers every return that R5 does not keep anyway (with R8 on, R8's radius at the
+  // reach, kappa reach dE: one grid for both searches measured faster than a second grid of R8's
+  // own, whose build cost more than all of R8's searches).
+  out.grid.clear ();
+  out.pos.clear ();
+  if (support_ && !out.ids.empty ())
+  {
+    static_assert (sizeof (PointT) % sizeof (float) == 0, "the grid reads x, y, z at a float stride");
+    out.grid.build (reinterpret_cast<const float *> (&cloud[0]), sizeof (PointT) / sizeof (float), out.ids.data (),
+                    out.ids.size (), out.cell);
+    detail::resizeWithRoom (out.pos, n);
+    for (std::uint32_t t = 0; t < out.grid.size (); ++t)
+      out.pos[out.grid.ids ()[t]] = t;
+  }
+}
+
+template <typename PointT> arcfilter::ratf::FreeSpaceVeto::Geometry
+arcfilter::RangeAwareTemporalFilter<PointT>::freeSpaceGeometry () const
+{
+  ratf::FreeSpaceVeto::Geometry g;
+  g.azimuth_step = sensor_.azimuth_step;
+  g.elevation_step = sensor_.elevation_step;
+  g.divergence = sensor_.divergence;
+  g.aperture = sensor_.aperture;
+  g.kappa = kappa_;
+  g.r_min = r_min_;
+  return g;
+}
+
+template <typename PointT> void
+arcfilter::RangeAwareTemporalFilter<PointT>::freeSpaceVotes (const Eigen::Vector3f &pw, int &passes, int &hits) const
+{
+  free_space_veto_.votes (freeSpaceGeometry (), pw, passes, hits);
+}
+
+// Inlined into the decision loop, which calls it for most returns of a scan: as a call it cost
+// 4 % more instructions there (callgrind, KITTI frames).
+template <typename PointT> __attribute__ ((always_inline)) inline std::uint8_t
+arcfilter::RangeAwareTemporalFilter<PointT>::inScanSupport (const ScanView &sv, pcl::index_t index) const
+{
+  if (!support_)
+    return 0;
+  const PointT &p = (*input_)[index];
+  const double rho = (p.getVector3fMap () - sv.origin).norm ();
+  const double R = supportRadius (rho);
+  const float R2 = static_cast<float> (R * R);
+  const double weak_below = sv.weak ? weakThreshold (rho) : 0.0;  // neighbours are within R of rho
+  const bool is_weak = sv.weak && detail::ratfIntensity (p) < weak_below;
+  const int need = is_weak ? std::max (k_, weakSupport (rho)) : k_;
+  int found = 0;
+  bool beside_surface = false;  // a weak return with a full-strength neighbour
+  auto done = [&] { return found >= need || (beside_surface && found >= k_); };
+  if (!done ())
+    sv.grid->forEachNear ((*sv.pos)[index], static_cast<double> (R2), [&] (std::uint32_t j) {
+      ++found;
+      beside_surface = beside_surface ||
+                       (is_weak && !(detail::ratfIntensity ((*input_)[sv.grid->ids ()[j]]) < weak_below));
+      return done ();
+    });
+  return done () ? 1 : (found >= k_ ? 2 : 0);
+}
+
+template <typename PointT> bool
+arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pcl::index_t index) const
+{
+  const PointT &p = (*input_)[index];
+  const Eigen::Vector3f pw = p.getVector3fMap ();
+  const double rho = (pw - sv.origin).norm ();
+  const double G = std::max (r_min_, sv.ring_gate * rho);
+  const Eigen::Vector3d u = (sv.to_sensor * (pw - sv.origin)).template cast<double> ();
+  const double hu = std::hypot (u.x (), u.y ()), nu = u.norm ();
+  int found = 0;
+  sv.grid->forEachNear ((*sv.pos)[index], G * G, [&] (std::uint32_t j) {
+    const Eigen::Vector3d v = (sv.to_sensor * ((*input_)[sv.grid->ids ()[j]].getVector3fMap () - sv.origin)).template cast<double> ();
+    const double hv = std::hypot (v.x (), v.y ()), nv = v.norm ();
+    // sin(el_v - el_u) |u| |v| = z_v h_u - h_v z_u, cos: h_u h_v + z_u z_v; sin(az_v - az_u) h_u h_v
+    // = cross_z, cos: the horizontal dot product.
+    const bool in_ring = hu * hv + u.z () * v.z () > 0.0 && std::fabs (v.z () * hu - hv * u.z ()) <= sv.sin_el * nu * nv;
+    const double cross = u.x () * v.y () - u.y () * v.x (), dot = u.x () * v.x () + u.y () * v.y ();
+    const bool in_column = dot > 0.0 && std::fabs (cross) <= sv.sin_az * hu * hv;
+    found += in_ring && in_column;
+    return found >= k_;
+  });
+  return found >= k_;
+}
+
+template <typename PointT> bool
+arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl::index_t index) const
+{
+  const Eigen::Vector3f pw = (*input_)[index].getVector3fMap ();
+  const double rho = (pw - sv.origin).norm ();
+  const double reach = std::max (r_min_, kappa_ * rho * sv.max_phi);
+  const Eigen::Vector3d u = ((pw - sv.origin).template cast<double> ()) / rho;
+  int found = 0;
+  sv.grid->forEachNear ((*sv.pos)[index], reach * reach, [&] (std::uint32_t j) {
+    const std::uint32_t id = sv.grid->ids ()[j];
+    if (static_cast<pcl::index_t> (id) == index)
+      return false;
+    const Eigen::Vector3f qw = (*input_)[id].getVector3fMap ();
+    const Eigen::Vector3d v = (qw - sv.origin).template cast<double> ();
+    const double c = u.dot (v) / v.norm ();
+    if (!(c >= sv.cos_max_phi))
+      return false;
+    const double lim = kappa_ * rho * std::max (std::acos (std::min (1.0, c)), sensor_.azimuth_step);
+    found += static_cast<double> ((qw - pw).squaredNorm ()) <= lim * lim;
+    return found >= k_;
+  });
+  return found >= k_;
+}
+
+template <typename PointT> void
+arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
+{
+  indices.clear ();
+  removed_indices_->clear ();
+  // Only the last W scans vote (W may have changed), and none from before R4 was switched on.
+  if (!free_space_)
+    free_space_veto_.clear ();
+  free_space_veto_.trim (window_);
+  const ratf::FreeSpaceVeto::Geometry fsg = freeSpaceGeometry ();
+  const std::size_t n = input_->size ();
+  detail::reserveWithRoom (reasons_, n);
+  reasons_.assign (n, NonFinite);
+
+  // What the scan alone gives: prepared ahead (see prepare()) or now.
+  const std::shared_ptr<const Prepared> given = std::move (prepared_);
+  const Prepared *pre = given.get ();
+  if (!(pre && pre->cloud == input_.get () && pre->size == n && pre->cell == supportCell () && pre->voxel == voxel_ &&
+        pre->support == support_))
+  {
+    prepare (*input_, own_);
+    pre = &own_;
+  }
+  const std::vector<std::uint64_t> &keys = pre->keys;
+
+  ScanView sv;
+  sv.origin = input_->sensor_origin_.template head<3> ();
+  sv.to_sensor = input_->sensor_orientation_.conjugate ().toRotationMatrix ();
+  sv.grid = &pre->grid;
+  sv.pos = &pre->pos;
+  sv.weak = weak_on_ && intensity_valid_ && pcl::traits::has_intensity_v<PointT>;
+  // R8's gate (times rho) and window, |d elevation| <= 1.5 dE and |d azimuth| <= kappa dA, tested
+  // as sines of the angle differences (no arcus function per candidate; both are below 90 deg).
+  sv.ring_gate = kappa_ * sensor_.elevation_step;
+  sv.sin_el = std::sin (std::min (M_PI / 2, 1.5 * sensor_.elevation_step));
+  sv.sin_az = std::sin (std::min (M_PI / 2, kappa_ * sensor_.azimuth_step));
+  // R9's widest angle from the ray.
+  sv.max_phi = std::min (M_PI / 2, gap_steps_ * sensor_.azimuth_step);
+  sv.cos_max_phi = std::cos (sv.max_phi);
+
+  const std::uint32_t P = persistenceScans ();
+  const std::uint32_t forget = static_cast<std::uint32_t> (std::ceil (tau_forget_ * sensor_.scan_rate));
+  // R3: a voxel whose first observation is P scans old and not forgotten.
+  auto oldEnough = [&] (const ratf::VoxelMap::Voxel &v) { return v.seen && v.last + forget >= scan_ && scan_ >= v.first + P; };
+  const pcl::Indices &todo = *indices_;
+  for (std::size_t j = 0; j < todo.size (); ++j)
+  {
+    prefetchVoxelAhead (todo, keys, j);
+    const auto index = todo[j];
+    if (index < 0 || static_cast<std::size_t> (index) >= n)
+      continue;
+    const PointT &p = (*input_)[index];
+    if (!(std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z)))
+      continue;
+    const Eigen::Vector3f pw = p.getVector3fMap ();
+    ratf::VoxelMap::Voxel *const voxel = map_.find (keys[index]);  // no insertion before the map update: stays valid
+    const bool known = voxel != nullptr;
+    std::uint8_t reason = Unsupported, support = 0;
+    if (known && voxel->confirmed && persistence_)
+    {
+      reason = Persistent;  // R2
+      if (free_space_ && free_space_veto_.says (fsg, pw, 3, true))  // R4: passes >= 3 and no hit
+      {
+        voxel->confirmed = false;
+        reason = Revoked;
+      }
+    }
+    else
+    {
+      // The range and R(rho), the sampling step that R6, R3 across faces and R10 allow.
+      const double rho = (pw - sv.origin).norm (), tol = supportRadius (rho);
+      // R4 vetoes what in-scan support keeps: passes >= 2 and passes > hits.
+      auto keepInScan = [&] (std::uint8_t r) {
+        reason = free_space_ && free_space_veto_.says (fsg, pw, 2, false) ? static_cast<std::uint8_t> (Vetoed) : r;
+      };
+      if (confirmation_ && known && oldEnough (*voxel))
+        reason = Confirmed;  // R3
+      else if ((reach_on_ && rho > reach_) || (support = inScanSupport (sv, index)) == 1)
+        // R5 first: beyond the reach the return is kept whatever its support, and far returns
+        // have the widest R(rho), the costliest search.
+        keepInScan (support == 1 ? Supported : BeyondReach);
+      else if (map_support_)
+      {
+        // R6: a confirmed voxel whose returns lie within r_v of the point (box distance; of the 27
+        // voxels around it, those whose cells are that near), on their shape.
+        const double D2 = voxel_ * voxel_;
+        if (map_.anyNear (pw, voxel_, D2, [&] (const ratf::VoxelMap::Voxel &v) {
+              return v.confirmed && ratf::VoxelMap::boxDistance2 (pw, v) <= D2 &&
+                     (!map_shape_ || ratf::VoxelMap::onShape (pw, v, shape_sigmas_, tol));
+            }))
+          reason = Adjacent;
+      }
+      // R8 and R9 are in-scan support: only with R1 on, vetoed by R4 as R1's support is, and not
+      // for a return R7 calls weak (it needs a surface within R(rho), not a beam's neighbour).
+      auto bridgeable = [&] {
+        return support_ && support != 2 && !(sv.weak && detail::ratfIntensity (p) < weakThreshold (rho));
+      };
+      // R8 after R6: both keep, and R6 costs 27 lookups where R8 searches kappa rho dE.
+      if (reason == Unsupported && ring_support_ && bridgeable () && acrossRings (sv, index))
+        keepInScan (AcrossRings);
+      // R3 across voxel faces after R1-R8 but before R9: it costs 27 lookups, and only returns no
+      // other rule keeps need it. A pending voxel P scans old, not forgotten, whose returns lie
+      // within R(rho) of the point: the sampling step a static return wanders by.
+      if (reason == Unsupported && confirmation_)
+      {
+        const double T2 = tol * tol;
+        if (map_.anyNear (pw, voxel_, T2, [&] (const ratf::VoxelMap::Voxel &v) {
+              return oldEnough (v) && ratf::VoxelMap::boxDistance2 (pw, v) <= T2;
+            }))
+          reason = Confirmed;
+      }
+      if (reason == Unsupported && gap_support_ && bridgeable () && acrossGap (sv, index))
+        keepInScan (AcrossGap);
+      // R10 last: it searches the lone returns of P scans.
+      if (reason == Unsupported && track_support_ && tracks_.onTrack (pw, tol, P, scan_, track_reach_))
+        reason = AlongTrack;
+      if (reason == Unsupported && support == 2)
+        reason = Weak;  // diagnostics: R1 alone would have kept it
+    }
+    reasons_[index] = reason;
+  }
+
+  // Map update after all decisions of the scan (a scan never confirms its own voxels).
+  for (std::size_t j = 0; j < todo.size (); ++j)
+  {
+    prefetchVoxelAhead (todo, keys, j);
+    const auto index = todo[j];
+    if (index < 0 || static_cast<std::size_t> (index) >= n || reasons_[index] == NonFinite)
+      continue;
+    const auto r = reasons_[index];
+    if (r == Vetoed || r == Revoked)
+      continue;  // free-space evidence: this observation neither starts nor extends persistence
+    const PointT &q = (*input_)[index];
+    const float c[3] = {q.x, q.y, q.z};
+    ratf::VoxelMap::observe (map_.at (keys[index]), c, scan_, forget, r == Confirmed);
+  }
+
+  // R10's store: this scan's lone returns join, those older than P scans leave.
+  if (track_support_)
+  {
+    tracks_.begin (scan_, P);
+    for (const auto index : todo)
+    {
+      if (index < 0 || static_cast<std::size_t> (index) >= n)
+        continue;
+      const auto r = reasons_[index];
+      if (r == Unsupported || r == Adjacent || r == Weak || r == AcrossRings || r == AcrossGap || r == AlongTrack)
+      {
+        const PointT &q = (*input_)[index];
+        tracks_.add (q.x, q.y, q.z, scan_);
+      }
+    }
+    tracks_.commit ();
+  }
+
+  // Output.
+  indices.reserve (indices_->size ());
+  for (const auto index : *indices_)
+  {
+    bool keep = false;
+    if (index >= 0 && static_cast<std::size_t> (index) < n && reasons_[index] != NonFinite)
+      keep = keeps (reasons_[index]) != negative_;
+    if (keep)
+      indices.push_back (index);
+    else if (extract_removed_indices_)
+      removed_indices_->push_back (index);
+  }
+
+  // Store this scan as a range image for later scans (R4).
+  if (free_space_ && window_ > 0)
+  {
+    local_.clear ();
+    for (auto i : pre->ids)
+      local_.push_back (sv.to_sensor * ((*input_)[i].getVector3fMap () - sv.origin));
+    free_space_veto_.add (fsg, local_, sv.to_sensor, sv.origin, window_);
+  }
+  ++scan_;
+}
+
+#define ARCFILTER_INSTANTIATE_RangeAwareTemporalFilter(T) template class PCL_EXPORTS arcfilter::RangeAwareTemporalFilter<T>;

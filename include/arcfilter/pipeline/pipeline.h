@@ -1,0 +1,51 @@
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <string>
+
+#include <arcfilter/filters/filter_factory.h>
+#include <arcfilter/pipeline/run_metrics.h>
+#include <arcfilter/io/sequence_reader.h>
+
+namespace arcfilter
+{
+  /** \brief Everything a run over a sequence needs besides the input. */
+  struct PipelineConfig
+  {
+    FilterConfig filter;
+    bool world_frame = false;            ///< points already in the world frame
+    double octree_resolution = 1.0;      ///< r_octree, m
+    bool raycast = false;
+    double max_range = -1.0;             ///< m, <= 0: unlimited
+    double prob_hit = 0.7, prob_miss = 0.4;
+    double clamp_min = 0.1192, clamp_max = 0.971;
+    std::string output_dir;              ///< filtered PCDs; empty: none
+    std::string map_path;                ///< .bt / .ot; empty: none
+    std::size_t map_every = 0;           ///< also write the map every N scans; 0: at the end only
+    bool skip_bad_files = false;         ///< go on after a bad file instead of stopping
+    const std::atomic<bool> *stop = nullptr; ///< set from a signal handler to stop after the current scan
+  };
+
+  /** \brief Progress after each scan: scans done (incl. skipped), total. */
+  using ProgressFn = std::function<void (std::size_t done, std::size_t total)>;
+  /** \brief One processed scan: its sequence position, file, points in, kept, and Table IV stage
+    * times in ms (indexed by Stage). In batch mode "kept" is known only at release: -1 before. */
+  using ScanReportFn = std::function<void (std::size_t index, const std::string &file, std::size_t points,
+                                           long long kept, const double *stage_ms)>;
+  /** \brief A non-fatal problem (a skipped file), one line. */
+  using WarnFn = std::function<void (const std::string &message)>;
+
+  /** \brief read -> world frame -> filter -> filtered PCDs + OctoMapBatchSink -> metrics.
+    *
+    * Streaming (default): each scan is judged as it arrives and the map is updated every M
+    * scans. Batch (filter.batch, TPRF only changes): the paper's schedule, scans judged M at a
+    * time. Memory is bounded by the buffer and the map, not by the number of scans.
+    *
+    * On a fatal input error the map and metrics of the scans processed so far are still
+    * produced (\a metrics is filled in), then the error is rethrown.
+    */
+  void runPipeline (const PipelineConfig &config, SequenceReader &reader, RunMetrics &metrics,
+                    const ProgressFn &progress = nullptr, const WarnFn &warn = nullptr,
+                    const ScanReportFn &report = nullptr);
+}

@@ -1,0 +1,35 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include <arcfilter/filters/filter_factory.h>
+#include <arcfilter/pipeline/stage_timer.h>
+
+namespace arcfilter
+{
+  /** \brief What a run over a sequence did: counts and Table IV timings. */
+  struct RunMetrics
+  {
+    std::uint64_t scans = 0;             ///< scans processed
+    std::uint64_t scans_skipped = 0;     ///< bad files skipped (on-error skip)
+    std::uint64_t empty_scans = 0;       ///< scans with no finite point
+    std::uint64_t points_in = 0;         ///< points read
+    std::uint64_t points_non_finite = 0; ///< NaN/Inf points (skipped, never kept)
+    std::uint64_t points_kept = 0;
+    std::uint64_t points_removed = 0;    ///< points_in - points_kept
+    std::uint64_t occupied_voxels = 0;   ///< occupied map voxels at r_octree at the end
+    std::uint64_t points_out_of_map_range = 0;
+    bool interrupted = false;            ///< stopped early by a signal
+    double wall_s = 0.0;                 ///< whole run, including file I/O
+    std::uint64_t map_memory_bytes = 0;  ///< the OctoMap's own estimate (OcTree::memoryUsage) at the end
+    std::uint64_t peak_rss_kb = 0;       ///< the process's peak resident set size at the end
+    double io_ms_mean = 0.0;             ///< per scan: reading and writing files
+    StageTimer timer;
+    FilterConfig filter;
+    double octree_resolution = 1.0;
+
+    /** \brief The metrics as a JSON document. */
+    std::string toJson () const;
+  };
+}

@@ -1,0 +1,106 @@
+#include <arcfilter/filters/dror.h>
+#include <arcfilter/filters/dsor.h>
+#include <arcfilter/filters/filter_factory.h>
+#include <arcfilter/filters/lior.h>
+#include <arcfilter/filters/range_aware_temporal_filter.h>
+#include <arcfilter/filters/ror.h>
+#include <arcfilter/filters/temporal_probabilistic_radius_filter.h>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace arcfilter
+{
+  const char *filterTypes () { return "ratf|tprf|lior|ror|dror|dsor|none"; }
+
+  bool filterNeedsIntensity (const FilterConfig &c) { return c.type == "lior"; }
+
+  pcl::FilterIndices<PointXYZIL>::Ptr
+  makeFilter (const FilterConfig &c)
+  {
+    if (!(c.radius > 0.0) || !std::isfinite (c.radius))
+      throw std::invalid_argument ("--radius must be > 0 m");
+    if (c.k < 1)
+      throw std::invalid_argument ("--k must be >= 1");
+    if (c.buffer_scans < 1)
+      throw std::invalid_argument ("--buffer-scans must be >= 1");
+    if (c.type == "none")
+      return nullptr;
+    if (c.type == "ror")
+    {
+      auto f = std::make_shared<ROR<PointXYZIL> > ();
+      f->setRadiusSearch (c.radius);
+      f->setMinNeighborsInRadius (c.k);
+      f->setNumberOfThreads (c.threads);
+      return f;
+    }
+    if (c.type == "lior")
+    {
+      auto f = std::make_shared<LIOR<PointXYZIL> > ();
+      f->setRadiusSearch (c.radius);
+      f->setMinNeighborsInRadius (c.k);
+      f->setIntensityThreshold (c.intensity_threshold);
+      f->setRangeDependentThreshold (c.lior_range_threshold);
+      return f;
+    }
+    if (c.type == "dror")
+    {
+      if (!(c.azimuth_resolution_deg > 0.0))
+        throw std::invalid_argument ("--azimuth-resolution must be > 0 deg");
+      auto f = std::make_shared<DROR<PointXYZIL> > ();
+      f->setAzimuthResolution (c.azimuth_resolution_deg * M_PI / 180.0);
+      f->setRadiusMultiplier (c.dror_multiplier);
+      f->setMinSearchRadius (c.dror_min_radius);
+      f->setMinNeighbors (c.dror_min_neighbors);
+      return f;
+    }
+    if (c.type == "ratf")
+    {
+      if (!(c.azimuth_resolution_deg > 0.0) || !(c.elevation_step_deg > 0.0))
+        throw std::invalid_argument ("--azimuth-resolution and --ring-spacing must be > 0 deg");
+      auto f = std::make_shared<RangeAwareTemporalFilter<PointXYZIL> > ();
+      RangeAwareTemporalFilter<PointXYZIL>::Sensor s;
+      s.azimuth_step = c.azimuth_resolution_deg * M_PI / 180.0;
+      s.elevation_step = c.elevation_step_deg * M_PI / 180.0;
+      f->setSensor (s);
+      f->setSupport (c.ratf_support, c.ratf_support_kappa, 0.1, c.ratf_k);
+      f->setArcReach (c.ratf_reach, c.ratf_reach_m);
+      f->setPersistence (c.ratf_persistence);
+      f->setConfirmation (c.ratf_confirmation, c.ratf_tau_persist);
+      f->setFreeSpace (c.ratf_free_space);
+      f->setMapSupport (c.ratf_map_support);
+      f->setMapSupportShape (c.ratf_map_shape);
+      f->setRingSupport (c.ratf_ring_support);
+      f->setGapSupport (c.ratf_gap_support);
+      f->setTrackSupport (c.ratf_track_support);
+      f->setVoxelSize (c.ratf_voxel);
+      if (c.ratf_weak_k < 1)
+        throw std::invalid_argument ("--ratf-weak-k must be >= 1");
+      f->setWeakReturns (c.ratf_weak, static_cast<float> (c.ratf_weak_intensity), c.ratf_weak_k,
+                         c.ratf_weak_reference_range);
+      return f;
+    }
+    if (c.type == "dsor")
+    {
+      auto f = std::make_shared<DSOR<PointXYZIL> > ();
+      f->setMeanK (c.dsor_k);
+      f->setStddevMulThresh (c.dsor_std_mul);
+      f->setRangeMultiplier (c.dsor_range_mul);
+      return f;
+    }
+    if (c.type == "tprf")
+    {
+      auto f = std::make_shared<TemporalProbabilisticRadiusFilter<PointXYZIL> > ();
+      f->setRadiusSearch (c.radius);
+      f->setMinNeighborsInRadius (c.k);
+      if (c.beta >= 0.0)
+        f->setBeta (c.beta);
+      f->setProbabilityFloor (c.p_floor);
+      f->setBufferScans (c.buffer_scans);
+      f->setBatchMode (c.batch);
+      f->setNumberOfThreads (c.threads);
+      return f;
+    }
+    throw std::invalid_argument ("unknown filter '" + c.type + "' (expected " + filterTypes () + ")");
+  }
+}

@@ -1,0 +1,70 @@
+#include <arcfilter/filters/ratf/voxel_map.h>
+
+#include <algorithm>
+
+#include <Eigen/Eigenvalues>
+
+namespace arcfilter
+{
+  namespace ratf
+  {
+    VoxelMap::Voxel &
+    VoxelMap::at (std::uint64_t key)
+    {
+      if (2 * (count_ + 1) > slots_.size ())
+      {
+        // Grow and rehash, load factor <= 1/2: linear probing stays short.
+        std::vector<Slot> old (std::max<std::size_t> (1024, 2 * slots_.size ()), Slot{kNone, Voxel ()});
+        old.swap (slots_);
+        const std::size_t mask = slots_.size () - 1;
+        for (const auto &s : old)
+        {
+          if (s.key == kNone)
+            continue;
+          std::size_t i = hash (s.key) & mask;
+          while (slots_[i].key != kNone)
+            i = (i + 1) & mask;
+          slots_[i] = s;
+        }
+      }
+      const std::size_t mask = slots_.size () - 1;
+      for (std::size_t i = hash (key) & mask;; i = (i + 1) & mask)
+      {
+        Slot &s = slots_[i];
+        if (s.key == key)
+          return s.v;
+        if (s.key == kNone)
+        {
+          s.key = key;
+          ++count_;
+          return s.v;
+        }
+      }
+    }
+
+    bool
+    VoxelMap::onShape (const Eigen::Vector3f &p, const Voxel &v, double sigmas, double tol)
+    {
+      if (v.n < 4)
+        return true;
+      const float s = 1.f / static_cast<float> (v.n);
+      Eigen::Matrix3f c;
+      c << v.m2[0], v.m2[1], v.m2[2], v.m2[1], v.m2[3], v.m2[4], v.m2[2], v.m2[4], v.m2[5];
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> es (c * s);
+      const Eigen::Vector3f d = es.eigenvectors ().transpose () * (p - Eigen::Vector3f (v.mean[0], v.mean[1], v.mean[2]));
+      for (int a = 0; a < 2; ++a)  // eigenvalues ascending
+        if (std::abs (d[a]) > sigmas * std::sqrt (std::max (0.f, es.eigenvalues ()[a])) + tol)
+          return false;
+      return true;
+    }
+
+    std::size_t
+    VoxelMap::confirmed () const
+    {
+      std::size_t n = 0;
+      for (const auto &s : slots_)
+        n += s.key != kNone && s.v.confirmed;
+      return n;
+    }
+  }
+}

@@ -1,0 +1,382 @@
+#include <arcfilter/impl/grow.hpp>
+#include <arcfilter/io/pcd_parser.h>
+#include <arcfilter/io/sequence_reader.h>
+#include "io/field_types.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <unistd.h>
+#include <iterator>
+
+namespace fs = std::filesystem;
+
+namespace arcfilter
+{
+  bool
+  SequenceReader::naturalLess (const std::string &a, const std::string &b)
+  {
+    std::size_t i = 0, j = 0;
+    while (i < a.size () && j < b.size ())
+    {
+      const bool da = std::isdigit (static_cast<unsigned char> (a[i]));
+      const bool db = std::isdigit (static_cast<unsigned char> (b[j]));
+      if (da && db)
+      {
+        std::size_t ie = i, je = j;
+        while (ie < a.size () && std::isdigit (static_cast<unsigned char> (a[ie]))) ++ie;
+        while (je < b.size () && std::isdigit (static_cast<unsigned char> (b[je]))) ++je;
+        // Compare the numbers by value without overflow: strip leading zeros, then length, then digits.
+        std::size_t is = i, js = j;
+        while (is + 1 < ie && a[is] == '0') ++is;
+        while (js + 1 < je && b[js] == '0') ++js;
+        if (ie - is != je - js)
+          return ie - is < je - js;
+        const int c = a.compare (is, ie - is, b, js, je - js);
+        if (c != 0)
+          return c < 0;
+        if (ie - i != je - j)  // same value: fewer leading zeros first
+          return ie - i < je - j;
+        i = ie;
+        j = je;
+      }
+      else
+      {
+        if (a[i] != b[j])
+          return a[i] < b[j];
+        ++i;
+        ++j;
+      }
+    }
+    return a.size () - i < b.size () - j;
+  }
+
+  namespace
+  {
+    bool
+    isPcd (const fs::path &p)
+    {
+      std::string ext = p.extension ().string ();
+      std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
+      return ext == ".pcd";
+    }
+
+    bool
+    isListFile (const fs::path &p)
+    {
+      const auto ext = p.extension ().string ();
+      return ext == ".txt" || ext == ".lst";
+    }
+
+    void
+    requireReadable (const fs::path &p)
+    {
+      std::error_code ec;
+      const auto st = fs::status (p, ec);
+      if (ec && ec != std::errc::no_such_file_or_directory)
+        throw InputError (p, ec.message ());
+      if (ec || !fs::exists (st))
+        throw InputError (p, "no such file or directory");
+      if (::access (p.c_str (), R_OK) != 0)
+        throw InputError (p, std::string ("cannot read: ") + std::strerror (errno));
+    }
+
+    void
+    listDirectory (const fs::path &dir, std::vector<fs::path> &out)
+    {
+      std::vector<fs::path> found;
+      std::error_code ec;
+      fs::directory_iterator it (dir, ec), end;
+      if (ec)
+        throw InputError (dir, "cannot list directory: " + ec.message ());
+      for (; it != end; it.increment (ec))
+      {
+        if (ec)
+          throw InputError (dir, "cannot list directory: " + ec.message ());
+        std::error_code ec2;
+        if (isPcd (it->path ()) && it->is_regular_file (ec2))
+          found.push_back (it->path ());
+      }
+      if (found.empty ())
+        throw InputError (dir, "directory has no .pcd files");
+      std::sort (found.begin (), found.end (), [] (const fs::path &a, const fs::path &b) {
+        return SequenceReader::naturalLess (a.filename ().string (), b.filename ().string ());
+      });
+      out.insert (out.end (), std::make_move_iterator (found.begin ()), std::make_move_iterator (found.end ()));
+    }
+
+    void
+    listFromFile (const fs::path &list, std::vector<fs::path> &out)
+    {
+      requireReadable (list);
+      std::ifstream f (list, std::ios::binary);
+      if (!f)
+        throw InputError (list, "cannot open list file");
+      const std::string text ((std::istreambuf_iterator<char> (f)), std::istreambuf_iterator<char> ());
+      auto files = SequenceReader::parseList (text, list.parent_path ());
+      if (files.empty ())
+        throw InputError (list, "list file names no files");
+      for (const auto &p : files)
+        requireReadable (p);
+      out.insert (out.end (), std::make_move_iterator (files.begin ()), std::make_move_iterator (files.end ()));
+    }
+  }
+
+  std::vector<fs::path>
+  SequenceReader::parseList (const std::string &text, const fs::path &base)
+  {
+    std::vector<fs::path> files;
+    std::size_t pos = 0;
+    while (pos < text.size ())
+    {
+      std::size_t eol = text.find ('\n', pos);
+      if (eol == std::string::npos)
+        eol = text.size ();
+      std::string line = text.substr (pos, eol - pos);
+      pos = eol + 1;
+      if (line.find ('\0') != std::string::npos)
+        throw InputError (base, "a list file line holds a NUL byte");
+      const auto a = line.find_first_not_of (" \t\r");
+      if (a == std::string::npos || line[a] == '#')
+        continue;
+      const auto b = line.find_last_not_of (" \t\r");
+      fs::path p = line.substr (a, b - a + 1);
+      files.push_back (p.is_relative () ? base / p : p);
+    }
+    return files;
+  }
+
+  std::vector<fs::path>
+  SequenceReader::listInputs (const std::vector<std::string> &inputs)
+  {
+    std::vector<fs::path> files;
+    for (const auto &in : inputs)
+    {
+      if (!in.empty () && in[0] == '@')
+      {
+        listFromFile (in.substr (1), files);
+        continue;
+      }
+      const fs::path p (in);
+      requireReadable (p);
+      std::error_code ec;
+      if (fs::is_directory (p, ec))
+        listDirectory (p, files);
+      else if (isListFile (p))
+        listFromFile (p, files);
+      else
+        files.push_back (p);
+    }
+    if (files.empty ())
+      throw InputError (fs::path ("(inputs)"), "no input files given");
+    return files;
+  }
+
+  SequenceReader::SequenceReader (std::vector<fs::path> files, double scan_rate_hz)
+    : files_ (std::move (files)), scan_rate_hz_ (scan_rate_hz)
+  {
+    if (!(scan_rate_hz_ > 0.0) || !std::isfinite (scan_rate_hz_))
+      throw std::invalid_argument ("scan rate must be > 0 Hz");
+  }
+
+  void
+  SequenceReader::setPoses (std::vector<Pose> poses)
+  {
+    if (!poses.empty () && poses.size () != files_.size ())
+      throw std::invalid_argument ("the pose file has " + std::to_string (poses.size ()) +
+                                   " poses for " + std::to_string (files_.size ()) + " scans");
+    poses_ = std::move (poses);
+  }
+
+  bool
+  SequenceReader::next (Scan &scan)
+  {
+    if (next_ >= files_.size ())
+      return false;
+    read (next_, scan, bytes_);
+    ++next_;
+    return true;
+  }
+
+  void
+  SequenceReader::read (std::size_t i, Scan &scan, std::string &buffer) const
+  {
+    readFile (files_.at (i), scan, buffer);
+    scan.index = i;
+    scan.stamp = static_cast<double> (i) / scan_rate_hz_;
+    if (!poses_.empty ())
+    {
+      scan.pose = poses_[i];
+      if (scan.pose.has_stamp)
+        scan.stamp = scan.pose.stamp;
+    }
+  }
+
+  namespace
+  {
+    double
+    readValue (const std::uint8_t *p, std::uint8_t datatype)
+    {
+      switch (datatype)
+      {
+        case pcl::PCLPointField::INT8:    { std::int8_t v; std::memcpy (&v, p, 1); return v; }
+        case pcl::PCLPointField::UINT8:   { std::uint8_t v; std::memcpy (&v, p, 1); return v; }
+        case pcl::PCLPointField::INT16:   { std::int16_t v; std::memcpy (&v, p, 2); return v; }
+        case pcl::PCLPointField::UINT16:  { std::uint16_t v; std::memcpy (&v, p, 2); return v; }
+        case pcl::PCLPointField::INT32:   { std::int32_t v; std::memcpy (&v, p, 4); return v; }
+        case pcl::PCLPointField::UINT32:  { std::uint32_t v; std::memcpy (&v, p, 4); return v; }
+        case pcl::PCLPointField::FLOAT32: { float v; std::memcpy (&v, p, 4); return v; }
+        case pcl::PCLPointField::FLOAT64: { double v; std::memcpy (&v, p, 8); return v; }
+        default: return std::numeric_limits<double>::quiet_NaN ();
+      }
+    }
+  }
+
+  void
+  SequenceReader::readFile (const fs::path &file, Scan &scan)
+  {
+    std::string bytes;
+    readFile (file, scan, bytes);
+  }
+
+  void
+  SequenceReader::readFile (const fs::path &file, Scan &scan, std::string &bytes)
+  {
+    requireReadable (file);
+    std::error_code ec;
+    if (!fs::is_regular_file (file, ec))
+      throw InputError (file, "not a regular file");
+    std::ifstream f (file, std::ios::binary);
+    if (!f)
+      throw InputError (file, std::string ("cannot open: ") + std::strerror (errno));
+    // Bulk reads into a buffer of the file's size: an istreambuf_iterator copies a byte at a
+    // time, which cost more than parsing the scan. The loop still takes a file that grew.
+    std::error_code size_ec;
+    const auto size = fs::file_size (file, size_ec);
+    bytes.resize (std::max<std::size_t> (size_ec ? 0 : static_cast<std::size_t> (size) + 1, 1 << 16));
+    std::size_t used = 0;
+    for (;;)
+    {
+      f.read (&bytes[used], static_cast<std::streamsize> (bytes.size () - used));
+      used += static_cast<std::size_t> (f.gcount ());
+      if (!f)
+        break;  // end of file (or an error, told apart below)
+      bytes.resize (2 * bytes.size ());
+    }
+    if (f.bad ())
+      throw InputError (file, "read error");
+    bytes.resize (used);
+    parseScan (bytes, file, scan);
+  }
+
+  void
+  SequenceReader::parseScan (const std::string &bytes, const fs::path &file, Scan &scan)
+  {
+    scan.path = file;
+    // A blob and cloud that nothing else holds are refilled in place: their memory is reused.
+    if (!scan.blob || scan.blob.use_count () != 1)
+      scan.blob.reset (new pcl::PCLPointCloud2);
+    Eigen::Vector4f origin;
+    Eigen::Quaternionf orientation;
+    try
+    {
+      parsePcd (bytes, *scan.blob, origin, orientation);
+    }
+    catch (const std::runtime_error &e)
+    {
+      throw InputError (file, e.what ());
+    }
+    const auto &b = *scan.blob;
+
+    // Fields: unique names, sane layout, x y z present.
+    std::set<std::string> names;
+    const pcl::PCLPointField *fx = nullptr, *fy = nullptr, *fz = nullptr, *fi = nullptr, *fl = nullptr;
+    for (const auto &f : b.fields)
+    {
+      if (f.name != "_" && !names.insert (f.name).second)
+        throw InputError (file, "duplicated field '" + f.name + "'");
+      const std::size_t sz = detail::typeSize (f.datatype);
+      if (f.name == "_")
+        continue;
+      if (sz == 0)
+        throw InputError (file, "field '" + f.name + "' has an unknown data type");
+      if (f.offset + sz * std::max<std::uint32_t> (f.count, 1) > b.point_step)
+        throw InputError (file, "field '" + f.name + "' lies outside the point");
+      if (f.name == "x") fx = &f;
+      else if (f.name == "y") fy = &f;
+      else if (f.name == "z") fz = &f;
+      else if (f.name == "intensity") fi = &f;
+      else if (f.name == "label") fl = &f;
+    }
+    if (!fx || !fy || !fz)
+      throw InputError (file, "no x, y and z fields");
+    const std::uint64_t n = static_cast<std::uint64_t> (b.width) * b.height;
+    if (b.row_step < static_cast<std::uint64_t> (b.width) * b.point_step ||
+        b.data.size () < static_cast<std::uint64_t> (b.row_step) * b.height)
+      throw InputError (file, "holds less data than its WIDTH x HEIGHT = " + std::to_string (n) + " points");
+
+    if (!origin.allFinite () || !orientation.coeffs ().allFinite ())
+      throw InputError (file, "VIEWPOINT has a NaN or Inf value");
+    const float qn = orientation.norm ();
+    if (!(qn > 1e-6f))
+      throw InputError (file, "VIEWPOINT quaternion is zero");
+    if (std::abs (qn - 1.f) > 1e-2f)
+      throw InputError (file, "VIEWPOINT quaternion norm is " + std::to_string (qn) + ", not 1");
+    scan.pose = Pose ();
+    scan.pose.t = origin.head<3> ().cast<double> ();
+    scan.pose.q = orientation.cast<double> ().normalized ();
+
+    scan.has_intensity = fi != nullptr;
+    scan.has_label = fl != nullptr;
+    if (!scan.points || scan.points.use_count () != 1)
+      scan.points.reset (new pcl::PointCloud<PointXYZIL>);
+    auto &pts = *scan.points;
+    detail::resizeWithRoom (pts.points, n);
+    pts.width = b.width;
+    pts.height = b.height;
+    scan.non_finite = 0;
+    std::size_t k = 0;
+    for (std::uint32_t row = 0; row < b.height; ++row)
+    {
+      const std::uint8_t *rp = b.data.data () + static_cast<std::size_t> (row) * b.row_step;
+      for (std::uint32_t col = 0; col < b.width; ++col, ++k)
+      {
+        const std::uint8_t *pp = rp + static_cast<std::size_t> (col) * b.point_step;
+        auto &q = pts[k];
+        q.x = static_cast<float> (readValue (pp + fx->offset, fx->datatype));
+        q.y = static_cast<float> (readValue (pp + fy->offset, fy->datatype));
+        q.z = static_cast<float> (readValue (pp + fz->offset, fz->datatype));
+        q.data[3] = 1.f;
+        q.intensity = fi ? static_cast<float> (readValue (pp + fi->offset, fi->datatype)) : 0.f;
+        const double lab = fl ? readValue (pp + fl->offset, fl->datatype) : 0.0;
+        q.label = (std::isfinite (lab) && lab >= 0.0) ? static_cast<std::uint32_t> (lab) : 0u;
+        if (!(std::isfinite (q.x) && std::isfinite (q.y) && std::isfinite (q.z)))
+          ++scan.non_finite;
+      }
+    }
+    pts.is_dense = scan.non_finite == 0;
+    pts.sensor_origin_ = origin;
+    pts.sensor_orientation_ = orientation;
+    scan.viewpoint_origin = origin;
+    scan.viewpoint_orientation = orientation;
+  }
+
+  void
+  toWorldFrame (const Scan &scan, bool points_in_world, pcl::PointCloud<PointXYZIL> &world)
+  {
+    if (&world != scan.points.get ())
+      world = *scan.points;
+    const Eigen::Isometry3f T = scan.pose.transform ().cast<float> ();
+    if (!points_in_world)
+      for (auto &p : world)
+        p.getVector3fMap () = T * p.getVector3fMap ();
+    world.sensor_origin_ = Eigen::Vector4f (T.translation ().x (), T.translation ().y (), T.translation ().z (), 0.f);
+    world.sensor_orientation_ = Eigen::Quaternionf (T.linear ());
+  }
+}

@@ -1,0 +1,345 @@
+#include <arcfilter/io/atomic_file.h>
+#include <arcfilter/filters/dror.h>
+#include <arcfilter/filters/dsor.h>
+#include <arcfilter/filters/filter_factory.h>
+#include <arcfilter/filters/lior.h>
+#include <arcfilter/map/octomap_batch_sink.h>
+#include <arcfilter/io/pcd_sequence_writer.h>
+#include <arcfilter/pipeline/pipeline.h>
+#include <arcfilter/filters/range_aware_temporal_filter.h>
+#include <arcfilter/filters/ror.h>
+#include <arcfilter/pipeline/run_metrics.h>
+#include <arcfilter/io/scan_prefetcher.h>
+#include <arcfilter/pipeline/stage_timer.h>
+#include <arcfilter/filters/temporal_probabilistic_radius_filter.h>
+#include "pipeline/ordered_executor.h"
+#include "common/recycling_pool.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+namespace arcfilter
+{
+  namespace
+  {
+    // Scans in flight with threads: read ahead of the filter, and filtered ahead of their effects.
+    constexpr std::size_t kReadAhead = 3, kEffectsAhead = 4;
+  }
+
+  namespace
+  {
+    using Clock = std::chrono::steady_clock;
+    double
+    msBetween (Clock::time_point a, Clock::time_point b)
+    {
+      return std::chrono::duration<double, std::milli> (b - a).count ();
+    }
+
+  }
+
+  void
+  runPipeline (const PipelineConfig &cfg, SequenceReader &reader, RunMetrics &m,
+               const ProgressFn &progress, const WarnFn &warn, const ScanReportFn &report)
+  {
+    const auto t_run = Clock::now ();
+    m = RunMetrics ();
+    m.filter = cfg.filter;
+    m.octree_resolution = cfg.octree_resolution;
+
+    // --threads N: one thread reads the next scan while this one is filtered (reading, parsing
+    // and the world transform are about as costly as the filter), N - 1 search. Measured here
+    // this beats giving both threads to the search, whose serial steps leave the second idle.
+    const bool prefetch = cfg.filter.threads > 1;
+    FilterConfig filter_cfg = cfg.filter;
+    if (prefetch)
+      filter_cfg.threads -= 1;
+    auto filter = makeFilter (filter_cfg);
+    auto *tprf = dynamic_cast<TemporalProbabilisticRadiusFilter<PointXYZIL> *> (filter.get ());
+    const bool batch = tprf && cfg.filter.batch;
+    auto *ratf = dynamic_cast<RangeAwareTemporalFilter<PointXYZIL> *> (filter.get ());
+    if (!tprf)
+    {
+      m.timer.setApplicable (Stage::BufferConstruction, false);
+      m.timer.setApplicable (Stage::BufferUpdate, false);
+    }
+    if (!filter)
+      m.timer.setApplicable (Stage::NeighbourSearch, false);
+
+    OctoMapBatchSink sink (cfg.octree_resolution, cfg.filter.buffer_scans);
+    sink.setProbHitMiss (cfg.prob_hit, cfg.prob_miss);
+    sink.setClampingThresholds (cfg.clamp_min, cfg.clamp_max);
+    sink.setRaycast (cfg.raycast);
+    sink.setMaxRange (cfg.max_range);
+    std::unique_ptr<PcdSequenceWriter> writer;
+    if (!cfg.output_dir.empty ())
+      writer.reset (new PcdSequenceWriter (cfg.output_dir));
+
+    // Batch mode holds the scans of the open batch until the filter releases them.
+    std::deque<std::shared_ptr<const Scan> > held;
+    std::deque<pcl::PointCloud<PointXYZIL>::Ptr> held_world;
+    double io_ms = 0.0;        // waiting for input, on the reading side
+    double io_write_ms = 0.0;  // writing outputs, on the side that applies a scan's effects
+    const bool needs_intensity = filterNeedsIntensity (cfg.filter);
+
+    auto emit = [&] (const Scan &scan, const pcl::PointCloud<PointXYZIL> &world, const pcl::Indices &kept) {
+      m.points_kept += kept.size ();
+      if (writer)
+      {
+        const auto t0 = Clock::now ();
+        writer->write (scan, kept);
+        io_write_ms += msBetween (t0, Clock::now ());
+      }
+      const auto t1 = Clock::now ();
+      const bool flushed = sink.addScan (world, kept, world.sensor_origin_.head<3> ());
+      const double add_ms = msBetween (t1, Clock::now ());
+      if (flushed)
+      {
+        const auto &ft = sink.lastFlushTimes ();
+        m.timer.add (Stage::GlobalMapUpdate, ft.update_ms);
+        m.timer.add (Stage::TotalMapUpdate, add_ms);
+        m.timer.add (Stage::TotalIteration, add_ms);
+      }
+      else
+      {
+        m.timer.add (Stage::TotalMapUpdate, add_ms);
+        m.timer.add (Stage::TotalIteration, add_ms);
+      }
+    };
+
+    auto finish = [&] () {
+      if (batch && tprf->flushBatch ())
+      {
+        const auto &rel = tprf->getReleasedIndices ();
+        for (std::size_t j = 0; j < rel.size () && j < held.size (); ++j)
+          emit (*held[j], *held_world[j], rel[j]);
+        m.timer.endScan ();
+      }
+      sink.flush ();
+      m.points_removed = m.points_in - m.points_kept;
+      m.points_out_of_map_range = sink.outOfRange ();
+      m.occupied_voxels = sink.countOccupiedVoxels ();
+      m.map_memory_bytes = sink.tree ().memoryUsage ();
+      struct rusage ru;
+      if (::getrusage (RUSAGE_SELF, &ru) == 0)
+        m.peak_rss_kb = static_cast<std::uint64_t> (ru.ru_maxrss);
+      if (!cfg.map_path.empty ())
+      {
+        const auto t0 = Clock::now ();
+        sink.write (cfg.map_path);
+        io_write_ms += msBetween (t0, Clock::now ());
+      }
+      m.io_ms_mean = m.scans ? (io_ms + io_write_ms) / static_cast<double> (m.scans) : 0.0;
+      m.wall_s = std::chrono::duration<double> (Clock::now () - t_run).count ();
+    };
+
+    // A scan's kept indices travel with its effects; pooled, a KITTI scan's 0.5 MB is not
+    // allocated per scan on one thread and freed on the other.
+    auto kept_pool = detail::RecyclingPool<pcl::Indices>::create ();
+    std::string last_fields;
+    const std::size_t total = reader.size ();
+    // With threads, what ratf derives from a scan alone (half its time) is made off the filtering
+    // thread when possible (with N = 2 when the other thread has nothing else to do), so that the
+    // filtering thread, the pipeline's serial path, does only the rest.
+    ScanPrefetcher::Prepare prepare;
+    if (prefetch && ratf)
+      prepare = [ratf, pool = detail::RecyclingPool<RangeAwareTemporalFilter<PointXYZIL>::Prepared>::create ()] (
+                  const pcl::PointCloud<PointXYZIL> &world) {
+        auto p = pool->take ();
+        ratf->prepare (world, *p);
+        return std::shared_ptr<const void> (std::move (p));
+      };
+    // With N = 2, one thread filters and the other both reads ahead (kReadAhead scans) and applies
+    // the filtered scans' effects: three threads on two cores measured 20-25 % idle, because the
+    // scheduler kept each thread on its core and the two that shared one had the most work. With
+    // N > 2, N - 1 threads read (several scans at once) and one applies the effects.
+    const bool driven = prefetch && cfg.filter.threads == 2;
+    ScanPrefetcher source (reader, cfg.world_frame, cfg.skip_bad_files, prefetch, kReadAhead, std::move (prepare),
+                           driven ? 0u : std::max (1u, cfg.filter.threads - 1));
+    // Everything a filtered scan changes (files, map, metrics, reports) is posted in scan order;
+    // with threads it happens while the next scan is filtered, exactly as it would inline.
+    detail::OrderedExecutor effects (prefetch, kEffectsAhead);
+    if (driven)
+    {
+      // Two scans read ahead keep the filtering thread fed; effects next, so that their buffers
+      // come back soon (a KITTI scan in flight is about 10 MB, and each new one page faults);
+      // then reading further ahead and preparing.
+      effects.setIdleWork ([&source] { return source.readAhead (2); }, [&source] { return source.readAhead (); });
+      source.setOnRoom ([&effects] { effects.poke (); });
+    }
+    try
+    {
+      while (true)
+      {
+        if (cfg.stop && cfg.stop->load ())
+        {
+          m.interrupted = true;
+          break;
+        }
+        const auto t_read = Clock::now ();
+        auto item = source.next ();
+        if (item.kind == ScanPrefetcher::Item::Kind::End)
+          break;
+        if (item.kind == ScanPrefetcher::Item::Kind::Bad)
+        {
+          try
+          {
+            std::rethrow_exception (item.error);
+          }
+          catch (const InputError &e)
+          {
+            if (!cfg.skip_bad_files)
+              throw;
+            effects.post ([&, message = std::string (e.what ()) + " (skipped)", position = item.position] {
+              if (warn)
+                warn (message);
+              ++m.scans_skipped;
+              if (progress)
+                progress (position, total);
+            });
+            continue;
+          }
+        }
+        auto scan = std::make_shared<Scan> (std::move (item.scan));
+        if (needs_intensity && !scan->has_intensity)
+          throw InputError (scan->path, "the " + cfg.filter.type + " filter needs an 'intensity' field, and this file has none");
+        {
+          std::string fields;
+          for (const auto &f : scan->blob->fields)
+            fields += (fields.empty () ? "" : " ") + f.name;
+          if (!last_fields.empty () && fields != last_fields && warn)
+            effects.post ([&, message = scan->path.string () + ": fields change from '" + last_fields + "' to '" +
+                                        fields + "'; each output keeps its own file's fields"] { warn (message); });
+          last_fields = fields;
+        }
+        io_ms += msBetween (t_read, Clock::now ());
+
+        const auto world = item.world;
+        const std::shared_ptr<pcl::Indices> kept_ptr = kept_pool->take ();
+        pcl::Indices &kept = *kept_ptr;
+        const auto t_filter = Clock::now ();
+        if (filter)
+        {
+          if (ratf)
+          {
+            ratf->setIntensityValid (scan->has_intensity);  // else every intensity reads 0
+            ratf->setPrepared (std::static_pointer_cast<const RangeAwareTemporalFilter<PointXYZIL>::Prepared> (item.prepared));
+          }
+          filter->setInputCloud (world);
+          filter->filter (kept);
+        }
+        else
+        {
+          kept.clear ();
+          for (std::size_t i = 0; i < world->size (); ++i)
+          {
+            const auto &p = (*world)[i];
+            if (std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z))
+              kept.push_back (static_cast<pcl::index_t> (i));
+          }
+        }
+        const double filter_ms = msBetween (t_filter, Clock::now ());
+        TemporalProbabilisticRadiusFilter<PointXYZIL>::Timings tprf_ms;
+        if (tprf)
+          tprf_ms = tprf->getLastTimings ();
+
+        // What this scan releases: itself (streaming) or, in batch mode, the held batch.
+        std::vector<std::shared_ptr<const Scan> > out_scans;
+        std::vector<pcl::PointCloud<PointXYZIL>::Ptr> out_worlds;
+        std::vector<std::shared_ptr<const pcl::Indices> > out_kept;
+        if (batch)
+        {
+          held.push_back (scan);
+          held_world.push_back (world);
+          if (tprf->isReleased ())
+          {
+            const auto &rel = tprf->getReleasedIndices ();
+            for (std::size_t j = 0; j < rel.size (); ++j)
+            {
+              out_scans.push_back (held[j]);
+              out_worlds.push_back (held_world[j]);
+              out_kept.push_back (std::make_shared<const pcl::Indices> (rel[j]));
+            }
+            held.clear ();
+            held_world.clear ();
+          }
+        }
+        else
+        {
+          out_scans.push_back (scan);
+          out_worlds.push_back (world);
+          out_kept.push_back (kept_ptr);
+        }
+
+        effects.post ([&, scan, world, filter_ms, tprf_ms, position = item.position, out_scans = std::move (out_scans),
+                       out_worlds = std::move (out_worlds), out_kept = std::move (out_kept)] {
+          m.points_in += world->size ();
+          m.points_non_finite += scan->non_finite;
+          if (world->size () == scan->non_finite)
+            ++m.empty_scans;
+          if (tprf)
+          {
+            m.timer.add (Stage::BufferUpdate, tprf_ms.buffer_update_ms);
+            m.timer.add (Stage::BufferConstruction, tprf_ms.buffer_construction_ms);
+            m.timer.add (Stage::NeighbourSearch, tprf_ms.search_ms);
+          }
+          else if (filter)
+            m.timer.add (Stage::NeighbourSearch, filter_ms);
+          m.timer.add (Stage::TotalIteration, filter_ms);
+          for (std::size_t j = 0; j < out_scans.size (); ++j)
+            emit (*out_scans[j], *out_worlds[j], *out_kept[j]);
+          if (report)
+            report (m.scans, scan->path.filename ().string (), world->size (),
+                    batch ? -1 : static_cast<long long> (out_kept.front ()->size ()), m.timer.current ());
+          m.timer.endScan ();
+          ++m.scans;
+          if (cfg.map_every > 0 && m.scans % cfg.map_every == 0 && !cfg.map_path.empty ())
+          {
+            const auto t0 = Clock::now ();
+            sink.write (cfg.map_path);
+            io_write_ms += msBetween (t0, Clock::now ());
+          }
+          if (progress)
+            progress (position, total);
+        });
+      }
+      effects.drain ();
+    }
+    catch (...)
+    {
+      // What was processed before the failure still gets a valid map and metrics. A scan's
+      // effects that failed before this error came first: that is the error to report.
+      std::exception_ptr error = std::current_exception ();
+      try
+      {
+        effects.drain ();
+      }
+      catch (...)
+      {
+        error = std::current_exception ();
+      }
+      try
+      {
+        finish ();
+      }
+      catch (...)
+      {
+      }
+      std::rethrow_exception (error);
+    }
+    finish ();
+  }
+}
