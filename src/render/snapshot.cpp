@@ -338,7 +338,7 @@ namespace arcfilter
             v[i] = static_cast<float> (true_up.dot (f.sample[i].cast<double> ()));
           }
           const bool robust = f.sample.size () > 2000;
-          const double qlo = robust ? 0.002 : 0.0, qhi = robust ? 0.998 : 1.0;
+          const double qlo = robust ? 0.0005 : 0.0, qhi = robust ? 0.9995 : 1.0;
           wlo = percentile (u, qlo) - f.voxel_half, whi = percentile (u, qhi) + f.voxel_half;
           hlo = percentile (v, qlo) - f.voxel_half, hhi = percentile (v, qhi) + f.voxel_half;
         }
@@ -362,59 +362,76 @@ namespace arcfilter
 
       // ---------------------------------------------------------------- actors
 
-      Ptr<vtkActor>
-      pointsActor (const Scene &s, const std::vector<std::uint8_t> *removed, const Framing &f,
-                   float point_size, std::size_t counts[3])
+      /** The panel's points as two actors: the structure, and (label colouring) the arcs and the
+        * structure the filter removed, drawn larger: a few hundred arc returns among millions of
+        * structure returns are what the picture is about. */
+      std::vector<Ptr<vtkActor>>
+      pointsActors (const Scene &s, const std::vector<std::uint8_t> *removed, const Framing &f,
+                    float point_size, std::size_t counts[3])
       {
-        const vtkIdType n = static_cast<vtkIdType> (s.points.size ());
-        auto pts = make<vtkPoints> ();
-        pts->SetDataTypeToFloat ();
-        pts->SetNumberOfPoints (n);
-        auto rgb = make<vtkUnsignedCharArray> ();
-        rgb->SetName ("rgb");
-        rgb->SetNumberOfComponents (3);
-        rgb->SetNumberOfTuples (n);
-        auto conn = make<vtkIdTypeArray> ();
-        conn->SetNumberOfValues (n);
         counts[0] = counts[1] = counts[2] = 0;
-        for (vtkIdType i = 0; i < n; ++i)
+        struct Layer
         {
-          const auto &p = s.points[static_cast<std::size_t> (i)];
-          pts->SetPoint (i, p.x, p.y, p.z);
-          conn->SetValue (i, i);
-          const bool gone = removed && (*removed)[static_cast<std::size_t> (i)];
+          Ptr<vtkPoints> pts = make<vtkPoints> ();
+          Ptr<vtkUnsignedCharArray> rgb = make<vtkUnsignedCharArray> ();
+        } layers[2];
+        for (auto &l : layers)
+        {
+          l.pts->SetDataTypeToFloat ();
+          l.rgb->SetName ("rgb");
+          l.rgb->SetNumberOfComponents (3);
+        }
+        const std::size_t n = s.points.size ();
+        for (std::size_t i = 0; i < n; ++i)
+        {
+          const auto &p = s.points[i];
+          const bool gone = removed && (*removed)[i];
           RGB c;
+          int layer = 0;
           switch (f.color)
           {
             case ColorMode::Intensity: c = intensityColor ((p.intensity - f.ilo) / (f.ihi - f.ilo)); break;
             case ColorMode::Label:
               if (s.has_label ? p.label == LABEL_ARC : gone)
-                c = kArc, ++counts[0];
+                c = kArc, ++counts[0], layer = 1;
               else if (gone)
-                c = kRemovedStructure, ++counts[2];
+                c = kRemovedStructure, ++counts[2], layer = 1;
               else
                 c = kStructure, ++counts[1];
               break;
             default: c = heightColor ((p.z - f.zlo) / (f.zhi - f.zlo)); break;
           }
-          rgb->SetTypedTuple (i, &c.r);
+          layers[layer].pts->InsertNextPoint (p.x, p.y, p.z);
+          layers[layer].rgb->InsertNextTypedTuple (&c.r);
         }
-        auto verts = make<vtkCellArray> ();
-        verts->SetData (1, conn);
-        auto poly = make<vtkPolyData> ();
-        poly->SetPoints (pts);
-        poly->SetVerts (verts);
-        poly->GetPointData ()->SetScalars (rgb);
-        auto mapper = make<vtkPolyDataMapper> ();
-        mapper->SetInputData (poly);
-        mapper->SetColorModeToDirectScalars ();
-        mapper->SetScalarModeToUsePointData ();
-        mapper->ScalarVisibilityOn ();
-        auto actor = make<vtkActor> ();
-        actor->SetMapper (mapper);
-        actor->GetProperty ()->SetPointSize (point_size);
-        actor->GetProperty ()->LightingOff ();
-        return actor;
+        std::vector<Ptr<vtkActor>> actors;
+        for (int k = 0; k < 2; ++k)
+        {
+          const vtkIdType m = layers[k].pts->GetNumberOfPoints ();
+          if (m == 0)
+            continue;
+          auto conn = make<vtkIdTypeArray> ();
+          conn->SetNumberOfValues (m);
+          for (vtkIdType i = 0; i < m; ++i)
+            conn->SetValue (i, i);
+          auto verts = make<vtkCellArray> ();
+          verts->SetData (1, conn);
+          auto poly = make<vtkPolyData> ();
+          poly->SetPoints (layers[k].pts);
+          poly->SetVerts (verts);
+          poly->GetPointData ()->SetScalars (layers[k].rgb);
+          auto mapper = make<vtkPolyDataMapper> ();
+          mapper->SetInputData (poly);
+          mapper->SetColorModeToDirectScalars ();
+          mapper->SetScalarModeToUsePointData ();
+          mapper->ScalarVisibilityOn ();
+          auto actor = make<vtkActor> ();
+          actor->SetMapper (mapper);
+          actor->GetProperty ()->SetPointSize (k == 0 ? point_size : std::min (64.f, 2.5f * point_size));
+          actor->GetProperty ()->LightingOff ();
+          actors.push_back (actor);
+        }
+        return actors;
       }
 
       /** Occupied voxels as shaded cubes (flat face shades, no lighting: deterministic pixels). */
@@ -546,7 +563,8 @@ namespace arcfilter
         r->SetBackground (kBackground[0], kBackground[1], kBackground[2]);
         std::size_t counts[3] = {0, 0, 0};
         if (!s.points.empty ())
-          r->AddActor (pointsActor (s, panel.removed, f, o.point_size, counts));
+          for (const auto &a : pointsActors (s, panel.removed, f, o.point_size, counts))
+            r->AddActor (a);
         if (!s.voxels.empty ())
           r->AddActor (voxelActor (s, f, panel_h / (2.0 * std::max (parallel_scale, 1e-6))));
         if (!o.legend)
