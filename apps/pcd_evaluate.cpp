@@ -1,5 +1,6 @@
 // pcd_evaluate: scores a filtered PCD sequence against its labelled raw sequence (Tables V-VI).
 #include <arcfilter/io/atomic_file.h>
+#include <arcfilter/io/output_guard.h>
 #include <arcfilter/evaluation/evaluation.h>
 #include <arcfilter/map/octomap_io.h>
 #include <arcfilter/io/sequence_reader.h>
@@ -44,6 +45,19 @@ main (int argc, char **argv)
     std::map<std::string, std::filesystem::path> filtered;
     for (const auto &f : arcfilter::SequenceReader::listInputs ({filtered_dir}))
       filtered[f.filename ().string ()] = f;
+    if (!errors_path.empty ())
+    {
+      // --errors must not destroy a scan, the map or the pose file it scores.
+      arcfilter::OutputGuard guard;
+      guard.addInputs (raw_files);
+      for (const auto &kv : filtered)
+        guard.addInput (kv.second);
+      for (const std::string *in : {&map_path, &poses_file, &raw_dir, &filtered_dir})
+        if (!in->empty () && std::filesystem::is_regular_file (*in))
+          guard.addInput (*in);
+      guard.addOutputFile (errors_path, "--errors", {".csv"});
+      guard.check ();
+    }
     std::vector<arcfilter::Pose> poses;
     if (!poses_file.empty ())
     {

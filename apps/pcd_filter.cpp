@@ -1,5 +1,6 @@
 // pcd_filter: a PCD sequence in; filtered clouds, an OctoMap and the paper's timing table out.
 #include <arcfilter/io/atomic_file.h>
+#include <arcfilter/io/output_guard.h>
 #include <arcfilter/pipeline/pipeline.h>
 #include <arcfilter/version.h>
 
@@ -193,19 +194,6 @@ main (int argc, char **argv)
   int rc = 0;
   try
   {
-    // Fail early, before hours of work, on outputs that cannot be written.
-    if (!metrics_path.empty ())
-      arcfilter::writeTextFileAtomic (metrics_path, "{}\n");
-    if (!cfg.map_path.empty ())
-    {
-      const std::filesystem::path mp (cfg.map_path);
-      std::error_code ec;
-      if (std::filesystem::is_directory (mp, ec))
-        throw std::runtime_error (cfg.map_path + ": is a directory, not a map file");
-      const auto parent = mp.parent_path ().empty () ? std::filesystem::path (".") : mp.parent_path ();
-      if (!std::filesystem::is_directory (parent, ec))
-        throw std::runtime_error (cfg.map_path + ": directory " + parent.string () + " does not exist");
-    }
     if (!snapshot_path.empty () && cfg.output_dir.empty () && cfg.map_path.empty ())
       throw std::runtime_error ("--snapshot needs --output-dir or --map to show the result");
 #ifdef ARCFILTER_HAS_SNAPSHOT
@@ -213,6 +201,37 @@ main (int argc, char **argv)
       snapshot_exe = snapshotExecutable ();
 #endif
     arcfilter::SequenceReader reader (arcfilter::SequenceReader::listInputs (inputs), scan_rate);
+    // Before hours of work, and before anything is written: no output may destroy an input or
+    // another output, and each must be writable where it is named.
+    {
+      arcfilter::OutputGuard guard;
+      guard.addInputs (reader.files ());
+      for (const auto &in : inputs)  // list files and pose files are inputs too
+        if (std::filesystem::is_regular_file (in.rfind ("@", 0) == 0 ? in.substr (1) : in))
+          guard.addInput (in.rfind ("@", 0) == 0 ? in.substr (1) : in);
+      if (!poses_file.empty ())
+        guard.addInput (poses_file);
+      if (!cfg.output_dir.empty ())
+        guard.addOutputDir (cfg.output_dir, "--output-dir", reader.files ());
+      if (!cfg.map_path.empty ())
+        guard.addOutputFile (cfg.map_path, "--map", {".bt", ".ot"});
+      if (!metrics_path.empty ())
+        guard.addOutputFile (metrics_path, "--metrics", {".json"});
+      if (!timing_csv.empty ())
+        guard.addOutputFile (timing_csv, "--timing-csv", {".csv"});
+      if (!snapshot_path.empty ())
+        guard.addOutputFile (snapshot_path, "--snapshot", {".png"});
+      guard.check ();
+      // Every output's missing folders are made, as --output-dir's are.
+      for (const std::string *out : {&cfg.map_path, &metrics_path, &timing_csv, &snapshot_path})
+        if (!out->empty () && !std::filesystem::path (*out).parent_path ().empty ())
+        {
+          std::error_code ec;
+          std::filesystem::create_directories (std::filesystem::path (*out).parent_path (), ec);
+          if (ec)
+            throw std::runtime_error (*out + ": cannot create its folder: " + ec.message ());
+        }
+    }
     if (!poses_file.empty ())
     {
       const auto fmt = poses_format == "kitti" ? arcfilter::PoseFormat::Kitti

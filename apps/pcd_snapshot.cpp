@@ -1,4 +1,5 @@
 // pcd_snapshot: headless before/after pictures (PNG) of PCD scans, sequences and OctoMaps.
+#include <arcfilter/io/output_guard.h>
 #include <arcfilter/render/snapshot.h>
 #include <arcfilter/io/sequence_reader.h>
 #include <arcfilter/version.h>
@@ -77,6 +78,37 @@ main (int argc, char **argv)
 
   try
   {
+    {
+      // The picture must not replace a file it draws, or the pose file.
+      arcfilter::OutputGuard guard;
+      std::vector<std::string> all (inputs);
+      for (const std::string *in : {&after, &poses_file})
+        if (!in->empty ())
+          all.push_back (*in);
+      for (const auto &in : all)
+      {
+        std::error_code ec;
+        if (std::filesystem::is_directory (in, ec))
+        {
+          for (const auto &e : std::filesystem::directory_iterator (in, ec))
+            if (e.is_regular_file (ec))
+              guard.addInput (e.path ());
+        }
+        else
+          guard.addInput (in);
+      }
+      const std::filesystem::path out (output);
+      if (o.separate_files && (inputs.size () == 2 || !after.empty ()))
+        for (const char *side : {"_before", "_after"})
+          guard.addOutputFile ((out.parent_path () / out.stem ()).string () + side + out.extension ().string (),
+                               "--output --separate", {".png"});
+      else
+        guard.addOutputFile (output, "--output", {".png"});
+      guard.check ();
+      std::error_code ec;
+      if (!out.parent_path ().empty ())
+        std::filesystem::create_directories (out.parent_path (), ec);  // as every tool makes its outputs' folders
+    }
     if (!poses_file.empty ())
       o.poses = arcfilter::readPoseFile (poses_file, poses_format == "kitti" ? arcfilter::PoseFormat::Kitti
                                                      : poses_format == "tum" ? arcfilter::PoseFormat::Tum

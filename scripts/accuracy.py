@@ -268,7 +268,7 @@ def write_report(res, a, prov):
     """OUT/accuracy.md and this script's rows of OUT/summary.md."""
     text = ('# Accuracy of every filter on every data set\n\n'
             'Written by `%s` (method: [docs/accuracy.md](../accuracy.md)), commit %s, %s, on %s. '
-            'ms/scan is pcd_filter\'s mean "Total Iteration" on one thread (map update included).\n'
+            'Time per scan is measured by the benchmarks ([speed.md](speed.md)), not here.\n'
             % (prov['command'].strip(), prov['commit'], prov['date'], prov['machine']) + report(res, a) + '\n')
     with open(os.path.join(a.out, 'accuracy.md'), 'w') as f:
         f.write(text)
@@ -313,12 +313,12 @@ def report(res, a):
     out = []
     names = a.filters + [n for n in ABLATIONS if n not in a.filters]
     for rng in ('50', 'full'):
-        out.append('\n### Simulated flights, %s: voxel F1 %% (TP/FN/FP summed over seeds), ms per scan\n' %
+        out.append('\n### Simulated flights, %s: voxel F1 %% (TP/FN/FP summed over seeds)\n' %
                    ('returns within 50 m' if rng == '50' else 'full range (100 m)'))
-        out.append('| filter | ' + ' | '.join('env %d' % e for e in a.envs) + ' | ms/scan |')
-        out.append('|---' * (len(a.envs) + 2) + '|')
+        out.append('| filter | ' + ' | '.join('env %d' % e for e in a.envs) + ' |')
+        out.append('|---' * (len(a.envs) + 1) + '|')
         for f in names:
-            cells, ms = [], []
+            cells = []
             for e in a.envs:
                 c = {'tp': 0, 'fn': 0, 'fp': 0}
                 n = 0
@@ -328,8 +328,6 @@ def report(res, a):
                         n += 1
                         for q in c:
                             c[q] += v['voxel'][q]
-                        if v.get('ms_per_scan') is not None:
-                            ms.append(v['ms_per_scan'])
                 if n == 0:
                     cells.append('-')
                     continue
@@ -337,16 +335,16 @@ def report(res, a):
                 cells.append('%.1f (%d/%d/%d, %d seeds)' % (f1, c['tp'], c['fn'], c['fp'], n))
             if all(x == '-' for x in cells):
                 continue
-            out.append('| %s | %s | %s |' % (f, ' | '.join(cells), '%.1f' % (sum(ms) / len(ms)) if ms else '-'))
+            out.append('| %s | %s |' % (f, ' | '.join(cells)))
     out.append('\n### KITTI 00 (20 frames) with injected particles: real voxels lost, arc voxel recall\n')
-    out.append('| filter | real voxels lost | % of real voxels | arc voxels removed (recall %) | ms/scan |')
-    out.append('|---|---|---|---|---|')
+    out.append('| filter | real voxels lost | % of real voxels | arc voxels removed (recall %) |')
+    out.append('|---|---|---|---|')
     for f in names:
         v = res.get('kitti/%s' % f)
         if v:
             x = v['voxel']
-            out.append('| %s | %d | %.3f | %d of %d (%.1f) | %.1f |' % (f, x['fp'], 100.0 * x['fp'] / max(1, x['fp'] + x['tn']),
-                                                               x['tp'], x['tp'] + x['fn'], x['recall'], v['ms_per_scan'] or 0))
+            out.append('| %s | %d | %.3f | %d of %d (%.1f) |' % (f, x['fp'], 100.0 * x['fp'] / max(1, x['fp'] + x['tn']),
+                                                         x['tp'], x['tp'] + x['fn'], x['recall']))
     out.append('\n### WADS sequence 36 (10 frames), each frame alone: point level\n')
     out.append('| filter | precision % | recall % | F1 % |')
     out.append('|---|---|---|---|')

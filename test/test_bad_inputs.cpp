@@ -251,16 +251,110 @@ namespace
                     goodScan (fx);
                     writeAll (fx.dir / "blocker", "x");
                     return in (fx) + " --output-dir " + (fx.dir / "blocker").string ();
-                  }, 1, "blocker: cannot create output directory", nullptr});
+                  }, 1, "blocker (--output-dir): is a file, not a folder", nullptr});
     v.push_back ({"map_path_is_a_directory", [=] (const Fixture &fx) {
                     goodScan (fx);
                     fs::create_directories (fx.dir / "mapdir");
                     return in (fx) + " --map " + (fx.dir / "mapdir").string ();
-                  }, 1, "mapdir: is a directory, not a map file", nullptr});
+                  }, 1, "mapdir (--map): is a folder, not a file", nullptr});
     v.push_back ({"metrics_dir_missing", [=] (const Fixture &fx) {
                     goodScan (fx);
-                    return in (fx) + " --metrics " + (fx.dir / "no" / "m.json").string ();
-                  }, 1, "m.json: cannot create file", nullptr});
+                    return in (fx) + " --metrics " + (fx.dir / "no" / "m.json").string () + " --map " +
+                           (fx.dir / "maps" / "a" / "map.bt").string ();
+                  }, 0, "", [] (const Fixture &fx) {
+                    // Every output's missing folders are made, as --output-dir's are.
+                    EXPECT_EQ (arcfilter_test::loadJson (fx.dir / "no" / "m.json")["scans"].get<int> (), 1);
+                    octomap::OcTree t (0.1);
+                    EXPECT_TRUE (t.readBinary ((fx.dir / "maps" / "a" / "map.bt").string ()));
+                  }});
+    // No output may destroy an input or another output: refused before anything is written.
+    const auto untouched = [] (const Fixture &fx) {
+      Cloud c;
+      EXPECT_EQ (pcl::io::loadPCDFile ((fx.dir / "in" / "0.pcd").string (), c), 0);
+      EXPECT_EQ (c.size (), 400u) << "the input is intact";
+      for (const auto &e : fs::directory_iterator (fx.dir / "in"))
+        EXPECT_TRUE (e.path ().filename () == "0.pcd" || e.path ().filename () == "1.pcd") << "written: " << e.path ();
+      EXPECT_FALSE (fs::exists (fx.dir / "out"));
+    };
+    v.push_back ({"output_dir_is_input", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    return in (fx) + " --output-dir " + in (fx);
+                  }, 1, "in (--output-dir) holds the input", untouched});
+    v.push_back ({"output_dir_is_input_via_symlink", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    fs::create_directory_symlink (fx.dir / "in", fx.dir / "alias");
+                    return in (fx) + " --output-dir " + (fx.dir / "alias").string ();
+                  }, 1, "alias (--output-dir) holds the input", untouched});
+    v.push_back ({"output_dir_is_input_files_named", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    return (fx.dir / "in" / "0.pcd").string () + " --output-dir " + (fx.dir / "in" / ".." / "in").string ();
+                  }, 1, "(--output-dir) holds the input", untouched});
+    v.push_back ({"output_dir_holds_input_deeper", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    return in (fx) + " --output-dir " + fx.dir.string ();
+                  }, 1, "(--output-dir) holds the input", untouched});
+    v.push_back ({"metrics_is_input", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    return in (fx) + " --metrics " + (fx.dir / "in" / "0.pcd").string ();
+                  }, 1, "0.pcd (--metrics) is the input", untouched});
+    v.push_back ({"map_is_input_hard_link", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    fs::create_hard_link (fx.dir / "in" / "0.pcd", fx.dir / "other.bt");
+                    return in (fx) + " --map " + (fx.dir / "other.bt").string ();
+                  }, 1, "other.bt (--map) is the input", untouched});
+    v.push_back ({"timing_csv_is_pose_file", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    writeAll (fx.dir / "poses.csv", "0 0 0 0 0 0 0 1\n");
+                    return in (fx) + " --poses " + (fx.dir / "poses.csv").string () + " --poses-format tum --timing-csv " +
+                           (fx.dir / "poses.csv").string ();
+                  }, 1, "poses.csv (--timing-csv) is the input", [] (const Fixture &fx) {
+                    EXPECT_EQ (readAll (fx.dir / "poses.csv"), "0 0 0 0 0 0 0 1\n");
+                  }});
+    v.push_back ({"list_file_is_output", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    writeAll (fx.dir / "list.json", (fx.dir / "in" / "0.pcd").string () + "\n");
+                    return "@" + (fx.dir / "list.json").string () + " --metrics " + (fx.dir / "list.json").string ();
+                  }, 1, "list.json (--metrics) is the input", [] (const Fixture &fx) {
+                    EXPECT_EQ (readAll (fx.dir / "list.json"), (fx.dir / "in" / "0.pcd").string () + "\n");
+                  }});
+    v.push_back ({"two_outputs_one_file", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    return in (fx) + " --output-dir " + (fx.dir / "out").string () + " --map " +
+                           (fx.dir / "out" / "0.pcd").string ();
+                  }, 1, "0.pcd (--map) is also written by --output-dir", [] (const Fixture &fx) {
+                    EXPECT_FALSE (fs::exists (fx.dir / "out"));
+                  }});
+    v.push_back ({"two_outputs_one_file_aliased", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    return in (fx) + " --metrics " + (fx.dir / "m.json").string () + " --timing-csv " +
+                           (fx.dir / "x" / ".." / "m.json").string ();
+                  }, 1, "are the same file", nullptr});
+    v.push_back ({"same_names_two_folders", [=] (const Fixture &fx) {
+                    for (const char *d : {"flight1", "flight2"})
+                    {
+                      fs::create_directories (fx.dir / d);
+                      pcl::io::savePCDFileBinary ((fx.dir / d / "scan_00000.pcd").string (), grid (400));
+                    }
+                    return (fx.dir / "flight1").string () + " " + (fx.dir / "flight2").string () + " --output-dir " +
+                           (fx.dir / "out").string ();
+                  }, 1, "two inputs are named scan_00000.pcd", [] (const Fixture &fx) {
+                    EXPECT_FALSE (fs::exists (fx.dir / "out"));
+                  }});
+    v.push_back ({"snapshot_not_png", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    return in (fx) + " --output-dir " + (fx.dir / "out").string () + " --snapshot " +
+                           (fx.dir / "x.jpg").string ();
+                  }, 1, "x.jpg (--snapshot): must end in .png", [] (const Fixture &fx) {
+                    EXPECT_FALSE (fs::exists (fx.dir / "out"));
+                  }});
+    v.push_back ({"map_unwritable_folder", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    writeAll (fx.dir / "afile", "x");
+                    return in (fx) + " --output-dir " + (fx.dir / "out").string () + " --map " +
+                           (fx.dir / "afile" / "map.bt").string ();
+                  }, 1, "afile is a file, not a folder", [] (const Fixture &fx) {
+                    EXPECT_FALSE (fs::exists (fx.dir / "out")) << "checked before the first scan";
+                  }});
     v.push_back ({"disk_full", [=] (const Fixture &fx) {
                     goodScan (fx, "0.pcd", 400);     // ~8 KB filtered
                     goodScan (fx, "1.pcd", 20000);   // ~400 KB: over the 100 KB file-size limit

@@ -236,7 +236,7 @@ TEST (PcdFilter, BadInputsGiveOneClearLine)
   { std::ofstream f (fx.dir / "blocker"); f << "x"; }
   r = fx.run ((fx.dir / "in").string () + " --output-dir " + (fx.dir / "blocker").string ());
   EXPECT_EQ (r.rc, 1);
-  EXPECT_NE (r.err.find ("blocker: cannot create output directory"), std::string::npos) << r.err;
+  EXPECT_NE (r.err.find ("blocker (--output-dir): is a file, not a folder"), std::string::npos) << r.err;
 
   // Pose count mismatch.
   { std::ofstream f (fx.dir / "poses.txt"); f << "1 0 0 0 0 1 0 0 0 0 1 0\n"; }

@@ -468,8 +468,9 @@ TEST_F (SnapshotTest, OneLineErrorsForBadInputs)
     {p ("garbage.pcd") + " -o " + p ("e.png"), "garbage.pcd: "},
     {p ("notes.xyz") + " -o " + p ("e.png"), "unknown input type '.xyz'"},
     {p ("raw") + " " + p ("missing_dir") + " -o " + p ("e.png"), "missing_dir: no such file or directory"},
-    {p ("raw") + " -o " + p ("no/such/dir/e.png"), "does not exist"},
-    {p ("raw") + " -o " + p ("e.jpg"), "must be a .png file"},
+    {p ("raw") + " -o " + p ("raw/scan0.pcd/e.png"), "is a file, not a folder"},
+    {p ("raw") + " -o " + p ("e.jpg"), "must end in .png"},
+    {p ("raw") + " -o " + p ("raw/scan0.pcd"), "is the input"},
   };
   for (const auto &c : cases)
   {
@@ -545,13 +546,13 @@ TEST_F (SnapshotTest, PcdFilterSnapshotRunsPcdSnapshotBesideIt)
   EXPECT_NE (loud.out.find ("snapshot: " + (dir_ / "pcd filter out" / "before after.png").string ()), std::string::npos);
   EXPECT_EQ (loud.out.find ("pcd_snapshot"), std::string::npos) << "pcd_snapshot runs quiet";
 
-  // Its failure is pcd_filter's, with pcd_snapshot's own reason.
-  const RunResult bad = filter (p ("raw") + " --filter none --output-dir " + p ("pcd filter out/scans") +
+  // A picture it cannot write is refused before the first scan, in one line.
+  const RunResult bad = filter (p ("raw") + " --filter none --output-dir " + p ("pcd filter out/jpg scans") +
                                 " --snapshot " + p ("pcd filter out/e.jpg") + " -q");
   EXPECT_EQ (bad.rc, 1);
-  EXPECT_NE (bad.err.find ("pcd_snapshot: error: "), std::string::npos) << bad.err;
-  EXPECT_NE (bad.err.find ("must be a .png file"), std::string::npos) << bad.err;
-  EXPECT_NE (bad.err.find ("pcd_filter: error: --snapshot: pcd_snapshot failed (exit status 1)"), std::string::npos) << bad.err;
+  EXPECT_EQ (bad.err, "pcd_filter: error: " + (dir_ / "pcd filter out" / "e.jpg").string () +
+                      " (--snapshot): must end in .png\n");
+  EXPECT_FALSE (fs::exists (dir_ / "pcd filter out" / "jpg scans")) << "nothing is written";
 }
 
 TEST_F (SnapshotTest, PcdFilterSnapshotWithoutPcdSnapshotFailsBeforeFiltering)
