@@ -196,6 +196,24 @@ TEST (PcdFilter, EndToEndKeepsStructureDropsArcs)
     EXPECT_GT (e["voxel_map"]["recall"].get<double> (), 90.0);
   }
 
+  // pcd_evaluate --errors never replaces a scan it scores, raw or filtered, nor the map.
+  for (const fs::path &victim : {fx.dir / "in" / "scan0.pcd", fx.dir / "out" / "scan0.pcd", fx.dir / "map.bt"})
+  {
+    const auto before = fs::file_size (victim);
+    const auto stamp = fs::last_write_time (victim);
+    const std::string cmd = std::string (PCD_EVALUATE_EXE) + " --raw " + (fx.dir / "in").string () + " --filtered " +
+                            (fx.dir / "out").string () + " --map " + (fx.dir / "map.bt").string () + " --errors " +
+                            victim.string () + " >/dev/null 2>" + (fx.dir / "eval.err").string ();
+    const int status = std::system (cmd.c_str ());
+    std::ifstream ef (fx.dir / "eval.err");
+    const std::string err ((std::istreambuf_iterator<char> (ef)), std::istreambuf_iterator<char> ());
+    EXPECT_EQ (WEXITSTATUS (status), 1) << victim;
+    EXPECT_NE (err.find ("(--errors) is the input"), std::string::npos) << err;
+    EXPECT_EQ (countLines (err), 1u) << err;
+    EXPECT_EQ (fs::file_size (victim), before) << victim;
+    EXPECT_EQ (fs::last_write_time (victim), stamp) << victim;
+  }
+
   // ROR is the weaker baseline but still runs end to end; LIOR reads intensity.
   EXPECT_EQ (fx.run ((fx.dir / "in").string () + " --filter ror -q").rc, 0);
   EXPECT_EQ (fx.run ((fx.dir / "in").string () + " --filter lior -q").rc, 0);
