@@ -58,5 +58,9 @@ TEST (PoseFile, ClearErrors)
   EXPECT_NE (message ("0 0 0 0 0 0 0 0\n").find ("quaternion norm"), std::string::npos);
   EXPECT_NE (message ("2 0 0 0 0 1 0 0 0 0 1 0\n").find ("determinant"), std::string::npos);
   EXPECT_NE (message ("0 0 0 0 0 0 0 1\n", PoseFormat::Kitti).find ("needs 12"), std::string::npos);
+  // TUM stamps must increase: one pose per scan, in scan order.
+  EXPECT_NE (message ("0.1 0 0 0 0 0 0 1\n0.1 0 0 0 0 0 0 1\n").find ("p.txt:2: stamp 0.100000 does not increase"),
+             std::string::npos) << message ("0.1 0 0 0 0 0 0 1\n0.1 0 0 0 0 0 0 1\n");
+  EXPECT_NE (message ("0.2 0 0 0 0 0 0 1\n0.3 0 0 0 0 0 0 1\n0.1 0 0 0 0 0 0 1\n").find ("p.txt:3: stamp"), std::string::npos);
   EXPECT_THROW (arcfilter::readPoseFile ("/nonexistent/poses.txt"), std::runtime_error);
 }

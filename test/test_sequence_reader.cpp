@@ -2,6 +2,7 @@
 #include <arcfilter/io/scan_prefetcher.h>
 #include <arcfilter/io/sequence_reader.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -78,6 +79,19 @@ TEST (SequenceReader, NaturalOrder)
   EXPECT_TRUE (SequenceReader::naturalLess ("000009.pcd", "000010.pcd"));
   EXPECT_TRUE (SequenceReader::naturalLess ("x99999999999999999999999.pcd", "x100000000000000000000000.pcd"));
   EXPECT_FALSE (SequenceReader::naturalLess ("s1.pcd", "s1.pcd"));
+  // Decimal stamps by value, and letters without case: the same order on every machine.
+  std::vector<std::string> stamps = {"100.5.pcd", "100.25.pcd", "100.75.pcd", "99.9.pcd", "100.pcd"};
+  std::sort (stamps.begin (), stamps.end (), SequenceReader::naturalLess);
+  EXPECT_EQ (stamps, (std::vector<std::string>{"99.9.pcd", "100.pcd", "100.25.pcd", "100.5.pcd", "100.75.pcd"}));
+  std::vector<std::string> names = {"Scan3.pcd", "scan2.pcd", "SCAN10.pcd", "scan1.pcd"};
+  std::sort (names.begin (), names.end (), SequenceReader::naturalLess);
+  EXPECT_EQ (names, (std::vector<std::string>{"scan1.pcd", "scan2.pcd", "Scan3.pcd", "SCAN10.pcd"}));
+  // Ties in value and case are still ordered, one way.
+  EXPECT_TRUE (SequenceReader::naturalLess ("A.pcd", "a.pcd"));
+  EXPECT_FALSE (SequenceReader::naturalLess ("a.pcd", "A.pcd"));
+  EXPECT_TRUE (SequenceReader::naturalLess ("1.5.pcd", "1.50.pcd"));
+  EXPECT_FALSE (SequenceReader::naturalLess ("1.50.pcd", "1.5.pcd"));
+  EXPECT_TRUE (SequenceReader::naturalLess ("7.pcd", "007.pcd"));
 }
 
 TEST (SequenceReader, ListsDirectoriesFilesAndListFiles)
@@ -87,6 +101,9 @@ TEST (SequenceReader, ListsDirectoriesFilesAndListFiles)
   for (const char *n : {"scan10.pcd", "scan2.pcd", "scan1.PCD"})
     pcl::io::savePCDFileBinary ((d.path / n).string (), c);
   writeText (d.path / "notes.txt.bak", "x");
+  writeText (d.path / "._scan2.pcd", "a Mac's resource fork");  // hidden: not a scan
+  writeText (d.path / ".scan5.pcd.tmp-77", "a write in progress");
+  writeText (d.path / ".hidden.pcd", "x");
   fs::create_directories (d.path / "sub");
   auto files = SequenceReader::listInputs ({d.path.string ()});
   ASSERT_EQ (files.size (), 3u);
@@ -100,6 +117,11 @@ TEST (SequenceReader, ListsDirectoriesFilesAndListFiles)
   EXPECT_EQ (files[0].filename (), "scan10.pcd");
   files = SequenceReader::listInputs ({"@" + (d.path / "list.txt").string (), (d.path / "scan1.PCD").string ()});
   EXPECT_EQ (files.size (), 3u);
+  // A UTF-8 byte order mark is not part of the first path.
+  writeText (d.path / "bom.txt", "\xEF\xBB\xBFscan2.pcd\nscan10.pcd\n");
+  files = SequenceReader::listInputs ({(d.path / "bom.txt").string ()});
+  ASSERT_EQ (files.size (), 2u);
+  EXPECT_EQ (files[0], d.path / "scan2.pcd");
 
   EXPECT_THROW (SequenceReader::listInputs ({(d.path / "sub").string ()}), InputError);
   EXPECT_THROW (SequenceReader::listInputs ({(d.path / "missing").string ()}), InputError);

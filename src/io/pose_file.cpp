@@ -94,6 +94,11 @@ namespace arcfilter
       {
         pose.stamp = v[0];
         pose.has_stamp = true;
+        // One pose per scan, in scan order: a stamp that does not increase is a reordered or
+        // merged file, and would pair scans with the wrong poses.
+        if (!poses.empty () && !(pose.stamp > poses.back ().stamp))
+          fail ("stamp " + std::to_string (pose.stamp) + " does not increase (the line before has " +
+                std::to_string (poses.back ().stamp) + ")");
         pose.t = Eigen::Vector3d (v[1], v[2], v[3]);
         const Eigen::Quaterniond q (v[7], v[4], v[5], v[6]);
         const double n = q.norm ();

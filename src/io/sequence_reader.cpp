@@ -19,42 +19,83 @@ namespace fs = std::filesystem;
 
 namespace arcfilter
 {
+  namespace
+  {
+    bool isDigit (char c) { return std::isdigit (static_cast<unsigned char> (c)) != 0; }
+
+    // Compares the numbers at a[i] and b[j] by value, a decimal fraction included (a '.' between
+    // digits: "100.25" < "100.5"), and moves i and j past them. Returns <0, 0 or >0; on a tie in
+    // value, *zeros tells which has fewer leading or trailing zeros (the shorter spelling first).
+    int
+    compareNumbers (const std::string &a, std::size_t &i, const std::string &b, std::size_t &j, int *zeros)
+    {
+      auto run = [] (const std::string &s, std::size_t k) {
+        while (k < s.size () && isDigit (s[k]))
+          ++k;
+        return k;
+      };
+      const std::size_t ie = run (a, i), je = run (b, j);
+      // Integers by value without overflow: strip leading zeros, then length, then digits.
+      std::size_t is = i, js = j;
+      while (is + 1 < ie && a[is] == '0') ++is;
+      while (js + 1 < je && b[js] == '0') ++js;
+      if (ie - is != je - js)
+        return ie - is < je - js ? -1 : 1;
+      if (const int c = a.compare (is, ie - is, b, js, je - js))
+        return c;
+      int spelling = static_cast<int> (ie - i) - static_cast<int> (je - j);
+      i = ie;
+      j = je;
+      // Fractions digit by digit, a missing digit reading 0.
+      const bool fa = i + 1 < a.size () && a[i] == '.' && isDigit (a[i + 1]);
+      const bool fb = j + 1 < b.size () && b[j] == '.' && isDigit (b[j + 1]);
+      if (fa || fb)
+      {
+        std::size_t ia = fa ? i + 1 : i, jb = fb ? j + 1 : j;
+        const std::size_t ae = fa ? run (a, ia) : ia, be = fb ? run (b, jb) : jb;
+        for (; ia < ae || jb < be; ++ia, ++jb)
+        {
+          const char ca = ia < ae ? a[ia] : '0', cb = jb < be ? b[jb] : '0';
+          if (ca != cb)
+            return ca < cb ? -1 : 1;
+        }
+        if (!spelling)
+          spelling = static_cast<int> (ae - i) - static_cast<int> (be - j);
+        i = ae;
+        j = be;
+      }
+      if (zeros && !*zeros)
+        *zeros = spelling;
+      return 0;
+    }
+  }
+
   bool
   SequenceReader::naturalLess (const std::string &a, const std::string &b)
   {
+    // Numbers by value, then the rest without case; what still ties is ordered by the spelling
+    // of its numbers, then byte by byte, so that the order is the same on every machine.
     std::size_t i = 0, j = 0;
+    int zeros = 0;
     while (i < a.size () && j < b.size ())
     {
-      const bool da = std::isdigit (static_cast<unsigned char> (a[i]));
-      const bool db = std::isdigit (static_cast<unsigned char> (b[j]));
-      if (da && db)
+      if (isDigit (a[i]) && isDigit (b[j]))
       {
-        std::size_t ie = i, je = j;
-        while (ie < a.size () && std::isdigit (static_cast<unsigned char> (a[ie]))) ++ie;
-        while (je < b.size () && std::isdigit (static_cast<unsigned char> (b[je]))) ++je;
-        // Compare the numbers by value without overflow: strip leading zeros, then length, then digits.
-        std::size_t is = i, js = j;
-        while (is + 1 < ie && a[is] == '0') ++is;
-        while (js + 1 < je && b[js] == '0') ++js;
-        if (ie - is != je - js)
-          return ie - is < je - js;
-        const int c = a.compare (is, ie - is, b, js, je - js);
-        if (c != 0)
+        if (const int c = compareNumbers (a, i, b, j, &zeros))
           return c < 0;
-        if (ie - i != je - j)  // same value: fewer leading zeros first
-          return ie - i < je - j;
-        i = ie;
-        j = je;
+        continue;
       }
-      else
-      {
-        if (a[i] != b[j])
-          return a[i] < b[j];
-        ++i;
-        ++j;
-      }
+      const int ca = std::tolower (static_cast<unsigned char> (a[i])), cb = std::tolower (static_cast<unsigned char> (b[j]));
+      if (ca != cb)
+        return ca < cb;
+      ++i;
+      ++j;
     }
-    return a.size () - i < b.size () - j;
+    if (a.size () - i != b.size () - j)
+      return a.size () - i < b.size () - j;
+    if (zeros)
+      return zeros < 0;
+    return a < b;
   }
 
   namespace
@@ -100,7 +141,10 @@ namespace arcfilter
         if (ec)
           throw InputError (dir, "cannot list directory: " + ec.message ());
         std::error_code ec2;
-        if (isPcd (it->path ()) && it->is_regular_file (ec2))
+        // Hidden files are not scans: ".name.tmp-PID" is a write in progress, "._name.pcd" the
+        // resource fork a Mac leaves on a USB stick.
+        const bool hidden = it->path ().filename ().string ().rfind ('.', 0) == 0;
+        if (!hidden && isPcd (it->path ()) && it->is_regular_file (ec2))
           found.push_back (it->path ());
       }
       if (found.empty ())
@@ -132,7 +176,8 @@ namespace arcfilter
   SequenceReader::parseList (const std::string &text, const fs::path &base)
   {
     std::vector<fs::path> files;
-    std::size_t pos = 0;
+    // A UTF-8 byte order mark (editors on Windows write one) is not part of the first path.
+    std::size_t pos = text.compare (0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;
     while (pos < text.size ())
     {
       std::size_t eol = text.find ('\n', pos);
