@@ -11,6 +11,8 @@
 #include <memory>
 
 #include <CLI/CLI.hpp>
+
+#include "cli.h"
 #include <octomap/OcTree.h>
 
 int
@@ -29,7 +31,7 @@ main (int argc, char **argv)
   app.set_version_flag ("--version", std::string ("pcd_evaluate (arcfilter) ") + ARCFILTER_VERSION);
   app.add_option ("--raw", raw_dir, "Labelled input sequence (PCD directory or list)")->required ();
   app.add_option ("--filtered", filtered_dir, "pcd_filter --output-dir of that sequence")->required ();
-  app.add_option ("--resolution", resolution, "Voxel size, m (r_octree)")->check (CLI::PositiveNumber)->capture_default_str ();
+  app.add_option ("--resolution", resolution, "Voxel size, m (r_octree)")->check (arcfilter_apps::Positive ())->capture_default_str ();
   app.add_option ("--map", map_path, "Also score this OctoMap (.bt or .ot) at voxel level");
   app.add_option ("--poses", poses_file, "Pose file used with pcd_filter --poses (KITTI or TUM)");
   app.add_option ("--frame", frame, "Frame of the points: sensor or world")->check (CLI::IsMember ({"sensor", "world"}))->capture_default_str ();
@@ -37,7 +39,7 @@ main (int argc, char **argv)
                   "Write every wrongly decided voxel as CSV: kind (lost_real = FP, kept_arc = FN), centre, "
                   "scans seen, first/last scan, raw points, min/max range from the sensor");
   app.add_flag ("--json", json, "Print JSON: {\"voxel\": {...}, \"point\": {...}[, \"voxel_map\": {...}]}");
-  CLI11_PARSE (app, argc, argv);
+  ARCFILTER_PARSE (app, argc, argv);
 
   try
   {

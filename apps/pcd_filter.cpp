@@ -18,6 +18,8 @@
 #include <sys/wait.h>
 
 #include <CLI/CLI.hpp>
+
+#include "cli.h"
 #include <pcl/console/print.h>
 
 #include "progress.h"
@@ -112,39 +114,39 @@ main (int argc, char **argv)
     ->check (CLI::IsMember ({"free-space"}));
   app.add_option ("--ratf-k", f.ratf_k, "ratf: other points of the same scan needed within R(rho)")->check (CLI::Range (1, 100))->capture_default_str ();
   app.add_option ("--ratf-weak-intensity", f.ratf_weak_intensity, "ratf R7: returns below this intensity are weak and need --ratf-weak-k neighbours (sensor units; a white diffuse surface reads 100)")
-    ->check (CLI::NonNegativeNumber)->capture_default_str ();
+    ->check (arcfilter_apps::NonNegative ())->capture_default_str ();
   app.add_option ("--ratf-weak-k", f.ratf_weak_k, "ratf R7: other points of the same scan a weak return needs within R(rho)")->check (CLI::Range (1, 100))->capture_default_str ();
   app.add_option ("--ratf-weak-reference-range", f.ratf_weak_reference_range, "ratf R7: for raw (not range-compensated) intensity, the range R_ref at which the threshold holds; it falls as (R_ref/rho)^2 (0: compensated)")
-    ->check (CLI::NonNegativeNumber)->capture_default_str ();
-  app.add_option ("--ratf-reach", f.ratf_reach_m, "ratf: arc reach D_reach, m (returns farther from the sensor are not arcs)")->check (CLI::PositiveNumber)->capture_default_str ();
+    ->check (arcfilter_apps::NonNegative ())->capture_default_str ();
+  app.add_option ("--ratf-reach", f.ratf_reach_m, "ratf: arc reach D_reach, m (returns farther from the sensor are not arcs)")->check (arcfilter_apps::Positive ())->capture_default_str ();
   app.add_option ("--ratf-tau-persist", f.ratf_tau_persist, "ratf: persistence span that confirms a voxel, s (> arc lifetime)")
-    ->check (CLI::PositiveNumber)->capture_default_str ();
+    ->check (arcfilter_apps::Positive ())->capture_default_str ();
   app.add_option ("--azimuth-resolution", f.azimuth_resolution_deg, "Sensor azimuth step between firings, deg (DROR alpha; VLP-16 at 10 Hz: 0.2)")
-    ->check (CLI::PositiveNumber)->capture_default_str ();
+    ->check (arcfilter_apps::Positive ())->capture_default_str ();
   app.add_option ("--ring-spacing", f.elevation_step_deg, "Sensor elevation step between rings, deg (VLP-16: 2)")
-    ->check (CLI::PositiveNumber)->capture_default_str ();
-  app.add_option ("--radius", f.radius, "Neighbour radius r, m")->check (CLI::PositiveNumber)->capture_default_str ();
+    ->check (arcfilter_apps::Positive ())->capture_default_str ();
+  app.add_option ("--radius", f.radius, "Neighbour radius r, m")->check (arcfilter_apps::Positive ())->capture_default_str ();
   app.add_option ("--k", f.k, "Neighbours K")->check (CLI::Range (1, 1000))->capture_default_str ();
-  app.add_option ("--beta", f.beta, "TPRF sigmoid softness, m (default 0.15 r)")->check (CLI::NonNegativeNumber);
-  app.add_option ("--p-floor", f.p_floor, "TPRF minimum keep probability")->check (CLI::Range (0.0, 1.0))->capture_default_str ();
+  app.add_option ("--beta", f.beta, "TPRF sigmoid softness, m (default 0.15 r)")->check (arcfilter_apps::NonNegative ());
+  app.add_option ("--p-floor", f.p_floor, "TPRF minimum keep probability")->check (arcfilter_apps::Within (0.0, 1.0))->capture_default_str ();
   app.add_option ("--buffer-scans", f.buffer_scans, "Scans M in the transient buffer; the map is updated every M scans")
     ->check (CLI::Range (1, 1000))->capture_default_str ();
   app.add_flag ("--batch", f.batch, "The paper's schedule: judge the buffer M scans at a time, then release it");
   app.add_option ("--intensity-threshold", f.intensity_threshold, "LIOR intensity threshold")->capture_default_str ();
   app.add_flag ("--lior-range-threshold", f.lior_range_threshold, "LIOR: threshold falls as 1/R^2 with range (see lior.h)");
   app.add_option ("--octree-resolution", cfg.octree_resolution, "Map voxel size r_octree, m")
-    ->check (CLI::PositiveNumber)->capture_default_str ();
+    ->check (arcfilter_apps::Positive ())->capture_default_str ();
   app.add_flag ("--raycast", cfg.raycast, "Clear free space along each ray (OctoMap ray casting: several times the cost of the endpoint updates; see docs/performance.md)");
   app.add_option ("--max-range", cfg.max_range, "Ray length limit for --raycast, m (<= 0: none)")->capture_default_str ();
-  app.add_option ("--prob-hit", cfg.prob_hit, "OctoMap hit probability")->check (CLI::Range (0.5, 1.0))->capture_default_str ();
-  app.add_option ("--prob-miss", cfg.prob_miss, "OctoMap miss probability")->check (CLI::Range (0.0, 0.5))->capture_default_str ();
-  app.add_option ("--clamp-min", cfg.clamp_min, "OctoMap lower clamping threshold")->check (CLI::Range (0.0, 1.0))->capture_default_str ();
-  app.add_option ("--clamp-max", cfg.clamp_max, "OctoMap upper clamping threshold")->check (CLI::Range (0.0, 1.0))->capture_default_str ();
+  app.add_option ("--prob-hit", cfg.prob_hit, "OctoMap hit probability")->check (arcfilter_apps::Within (0.5, 1.0))->capture_default_str ();
+  app.add_option ("--prob-miss", cfg.prob_miss, "OctoMap miss probability")->check (arcfilter_apps::Within (0.0, 0.5))->capture_default_str ();
+  app.add_option ("--clamp-min", cfg.clamp_min, "OctoMap lower clamping threshold")->check (arcfilter_apps::Within (0.0, 1.0))->capture_default_str ();
+  app.add_option ("--clamp-max", cfg.clamp_max, "OctoMap upper clamping threshold")->check (arcfilter_apps::Within (0.0, 1.0))->capture_default_str ();
   app.add_option ("--frame", frame, "Frame of the points: sensor (transformed by the pose) or world")
     ->check (CLI::IsMember ({"sensor", "world"}))->capture_default_str ();
   app.add_option ("--poses", poses_file, "Pose file overriding VIEWPOINT: KITTI 3x4 or TUM 't tx ty tz qx qy qz qw'");
   app.add_option ("--poses-format", poses_format, "Pose file format")->check (CLI::IsMember ({"auto", "kitti", "tum"}))->capture_default_str ();
-  app.add_option ("--scan-rate", scan_rate, "Scan rate, Hz")->check (CLI::PositiveNumber)->capture_default_str ();
+  app.add_option ("--scan-rate", scan_rate, "Scan rate, Hz")->check (arcfilter_apps::Positive ())->capture_default_str ();
   app.add_option ("--output-dir", cfg.output_dir, "Write the filtered scans here, under the input names, same fields");
   app.add_option ("--map", cfg.map_path, "Write the OctoMap here (.bt compact binary, .ot full)");
   app.add_option ("--map-every", cfg.map_every, "Also write the map every N scans (0: only at the end)")->capture_default_str ();
@@ -157,7 +159,7 @@ main (int argc, char **argv)
   app.add_flag ("--skip-bad", cfg.skip_bad_files, "Skip unreadable or malformed files (counted) instead of stopping");
   app.add_option ("--threads", threads, "Threads: with 2, one filters and the other reads scans ahead, writes each scan's outputs and map update in order and prepares ratf's per-scan structures; with more, N - 1 read, one writes and N - 1 run the TPRF/ROR searches; results do not depend on it")->check (CLI::Range (1, 256))->capture_default_str ();
   app.add_flag ("-q,--quiet", quiet, "No progress bar and no summary");
-  CLI11_PARSE (app, argc, argv);
+  ARCFILTER_PARSE (app, argc, argv);
   f.ratf_voxel = cfg.octree_resolution;  // ratf confirms voxels of the map's grid
   for (const auto &w : ratf_without)
   {
@@ -176,7 +178,7 @@ main (int argc, char **argv)
   for (const auto &w : ratf_with)
   {
     if (std::find (ratf_without.begin (), ratf_without.end (), w) != ratf_without.end ())
-      return app.exit (CLI::ValidationError ("--ratf-with", w + " is also in --ratf-without"));
+      return arcfilter_apps::usageError (app, "--ratf-with: " + w + " is also in --ratf-without");
     if (w == "free-space") f.ratf_free_space = true;
   }
 

@@ -8,6 +8,8 @@
 #include <arcfilter/version.h>
 
 #include <CLI/CLI.hpp>
+
+#include "cli.h"
 #include <Eigen/Geometry>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
@@ -116,19 +118,19 @@ main (int argc, char **argv)
   app.add_option ("--output-dir", output_dir, "Output directory (created)")->required ();
   app.add_option ("--seed", seed, "Seed of the arc model")->capture_default_str ();
   app.add_option ("--rate", rate, "Arc particles per second (the model's default for a drone is 0.6)")
-      ->check (CLI::NonNegativeNumber)->capture_default_str ();
+      ->check (arcfilter_apps::NonNegative ())->capture_default_str ();
   app.add_option ("--contact", contact, "World contact point X Y Z, m (default: above the middle of the sensor path)")
       ->expected (3);
   app.add_option ("--height", height, "Default contact point: this far above the middle sensor pose, m")
       ->capture_default_str ();
   app.add_option ("--min-range", min_range, "Accept particles at least this far from the sensor, m")
-      ->check (CLI::NonNegativeNumber)->capture_default_str ();
+      ->check (arcfilter_apps::NonNegative ())->capture_default_str ();
   app.add_option ("--max-range", max_range, "Accept particles at most this far from the sensor, m")
-      ->check (CLI::PositiveNumber)->capture_default_str ();
+      ->check (arcfilter_apps::Positive ())->capture_default_str ();
   app.add_option ("--clearance", clearance, "Accept particles at least this far above the local ground, m")
       ->capture_default_str ();
   app.add_flag ("-q,--quiet", quiet, "Print nothing on success");
-  CLI11_PARSE (app, argc, argv);
+  ARCFILTER_PARSE (app, argc, argv);
 
   try
   {

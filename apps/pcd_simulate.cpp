@@ -3,6 +3,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -35,17 +37,17 @@ main (int argc, char **argv)
   app.add_option ("--seed", config.seed, "Seed of the sensor noise, wind and arcs (the site geometry is fixed per env)")
       ->capture_default_str ();
   auto *o_scans = app.add_option ("--scans", scans, "Number of scans at 10 Hz (default: Table III: 1160, 1060, 1180)")
-                      ->check (CLI::PositiveNumber);
+                      ->check (arcfilter_apps::Positive ());
   auto *o_dur = app.add_option ("--duration", duration, "Flight duration in seconds (alternative to --scans)")
-                    ->check (CLI::PositiveNumber);
+                    ->check (arcfilter_apps::Positive ());
   o_scans->excludes (o_dur);
   o_dur->excludes (o_scans);
   app.add_option ("--speed", config.speed, "Cruise speed in m/s (the paper flies 0.5-1; accepted 0.1-3)")
-      ->check (CLI::Range (0.1, 3.0))
+      ->check (arcfilter_apps::Within (0.1, 3.0))
       ->capture_default_str ();
   app.add_option ("--arc-rate", config.arc_rate,
                   "Arc particles per second while the drone is near an energized conductor (default 0.6)")
-      ->check (CLI::NonNegativeNumber);
+      ->check (arcfilter_apps::NonNegative ());
   app.add_flag ("--no-arcs", no_arcs,
                 "Noise-free twin flight: same seed gives the same real returns, arc points absent and the real "
                 "returns they occluded restored (the paper's ground-truth method)");
@@ -55,19 +57,7 @@ main (int argc, char **argv)
       ->capture_default_str ();
   app.add_flag ("-q,--quiet", quiet, "Print nothing on success");
 
-  try
-  {
-    app.parse (argc, argv);
-  }
-  catch (const CLI::CallForHelp &e)
-  {
-    return app.exit (e);
-  }
-  catch (const CLI::ParseError &e)
-  {
-    std::cerr << "pcd_simulate: error: " << e.what () << " (see --help)\n";
-    return 2;
-  }
+  ARCFILTER_PARSE (app, argc, argv);
 
   config.arcs = !no_arcs;
   if (duration > 0.0)

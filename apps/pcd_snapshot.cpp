@@ -11,6 +11,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli.h"
+
 int
 main (int argc, char **argv)
 {
@@ -45,7 +47,7 @@ main (int argc, char **argv)
   app.add_option ("--view", view, "Camera: iso, top (down -z), side (along +y), line (along the principal "
                   "horizontal axis, i.e. the power line)")
     ->check (CLI::IsMember ({"iso", "top", "side", "line"}))->capture_default_str ();
-  app.add_option ("--point-size", o.point_size, "Point size, pixels")->check (CLI::Range (0.5, 64.0))->capture_default_str ();
+  app.add_option ("--point-size", o.point_size, "Point size, pixels")->check (arcfilter_apps::Within (0.5, 64.0))->capture_default_str ();
   app.add_option ("--title", o.title, "Title at the top of the image");
   app.add_flag ("--no-legend", no_legend, "No panel labels, counts or colour bar");
   app.add_flag ("--separate", o.separate_files, "With two inputs: write OUTPUT_before.png and OUTPUT_after.png "
@@ -63,9 +65,9 @@ main (int argc, char **argv)
   app.add_flag ("--xvfb", o.force_xvfb, "Use a private Xvfb even when DISPLAY is set");
   app.add_flag ("-v,--verbose", verbose, "Report Xvfb start/stop and warnings on stderr");
   app.add_flag ("-q,--quiet", quiet, "Print nothing on success");
-  CLI11_PARSE (app, argc, argv);
+  ARCFILTER_PARSE (app, argc, argv);
   if (after.empty () && inputs.size () > 2)
-    return app.exit (CLI::ValidationError ("inputs", "at most two (INPUT INPUT2) without --after"));
+    return arcfilter_apps::usageError (app, "inputs: at most two (INPUT INPUT2) without --after");
 
   o.color = parseColorMode (color);
   o.view = parseViewPreset (view);

@@ -291,6 +291,33 @@ TEST (PcdFilter, BadInputsGiveOneClearLine)
   EXPECT_EQ (m["scans_skipped"], 1);
 }
 
+TEST (PcdFilter, CommandLineErrorsExit2InOneReadableLine)
+{
+  Fixture fx;
+  writeSequence (fx.dir / "in", 2);
+  const std::string in = (fx.dir / "in").string ();
+  struct Case { std::string args, message; };
+  const std::vector<Case> cases = {
+    {" --radius -1", "pcd_filter: error: --radius: must be > 0 (got -1) (see --help)\n"},
+    {" --radius nan", "pcd_filter: error: --radius: NaN and Inf are not allowed (got 'nan') (see --help)\n"},
+    // An option without a range of its own refuses NaN and Inf too.
+    {" --max-range inf", "pcd_filter: error: --max-range: NaN and Inf are not allowed (got 'inf') (see --help)\n"},
+    {" --p-floor 2", "pcd_filter: error: --p-floor: must be in [0, 1] (got 2) (see --help)\n"},
+    {" --no-such-option", "pcd_filter: error: The following argument was not expected: --no-such-option (see --help)\n"},
+    {" --ratf-with free-space --ratf-without free-space",
+     "pcd_filter: error: --ratf-with: free-space is also in --ratf-without (see --help)\n"},
+  };
+  for (const auto &c : cases)
+  {
+    const auto r = fx.run (in + c.args + " --output-dir " + (fx.dir / "out").string ());
+    EXPECT_EQ (r.rc, 2) << c.args;
+    EXPECT_EQ (r.err, c.message) << c.args;
+    EXPECT_FALSE (fs::exists (fx.dir / "out")) << c.args << ": nothing is written";
+  }
+  EXPECT_EQ (fx.run ("--help").rc, 0);
+  EXPECT_EQ (fx.run ("--version").rc, 0);
+}
+
 TEST (PcdFilter, NonFinitePointsAndEmptyScansAreCounted)
 {
   Fixture fx;

@@ -1,0 +1,137 @@
+#pragma once
+
+// The command line of every tool: one way to parse, to report a bad option and to exit.
+// Exit codes (docs/reliability.md): 0 success (and --help, --version), 1 a refused or failed
+// run, 2 a command-line error.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+namespace arcfilter_apps
+{
+  constexpr int kUsageError = 2;
+
+  /** One line, "TOOL: error: WHAT (see --help)", and the usage exit code. */
+  inline int
+  usageError (const CLI::App &app, const std::string &what)
+  {
+    std::fprintf (stderr, "%s: error: %s (see --help)\n", app.get_name ().c_str (), what.c_str ());
+    return kUsageError;
+  }
+
+  namespace detail
+  {
+    inline std::string
+    shortNumber (double v)
+    {
+      std::ostringstream o;
+      o << v;  // 6 significant digits: a bound reads as written, not as 300 digits
+      return o.str ();
+    }
+
+    // The value of a floating-point option, or why it is none.
+    inline bool
+    finiteValue (const std::string &s, double &v, std::string &why)
+    {
+      char *end = nullptr;
+      v = std::strtod (s.c_str (), &end);
+      if (end == s.c_str () || *end != '\0')
+        return why = "'" + s + "' is not a number", false;
+      if (!std::isfinite (v))
+        return why = "NaN and Inf are not allowed (got '" + s + "')", false;
+      return true;
+    }
+  }
+
+  /** A floating-point value in [lo, hi] (an open bound when the flag says so). */
+  inline CLI::Validator
+  Within (double lo, double hi, bool lo_open = false, bool hi_open = false)
+  {
+    const std::string range = std::string (lo_open ? "(" : "[") + detail::shortNumber (lo) + ", " +
+                              detail::shortNumber (hi) + (hi_open ? ")" : "]");
+    return CLI::Validator (
+      [=] (std::string &s) -> std::string {
+        double v;
+        std::string why;
+        if (!detail::finiteValue (s, v, why))
+          return why;
+        if (v < lo || v > hi || (lo_open && v == lo) || (hi_open && v == hi))
+          return "must be in " + range + " (got " + s + ")";
+        return std::string ();
+      },
+      "in " + range);
+  }
+
+  /** A finite value > 0. */
+  inline CLI::Validator
+  Positive ()
+  {
+    return CLI::Validator (
+      [] (std::string &s) -> std::string {
+        double v;
+        std::string why;
+        if (!detail::finiteValue (s, v, why))
+          return why;
+        return v > 0.0 ? std::string () : "must be > 0 (got " + s + ")";
+      },
+      "POSITIVE");
+  }
+
+  /** A finite value >= 0. */
+  inline CLI::Validator
+  NonNegative ()
+  {
+    return CLI::Validator (
+      [] (std::string &s) -> std::string {
+        double v;
+        std::string why;
+        if (!detail::finiteValue (s, v, why))
+          return why;
+        return v >= 0.0 ? std::string () : "must be >= 0 (got " + s + ")";
+      },
+      "NONNEGATIVE");
+  }
+
+  /** Parse; returns -1 to go on, else the exit code. Every floating-point option, checked or
+    * not, refuses NaN and Inf: a NaN radius or threshold compares false with everything and
+    * would silently switch a rule off. */
+  inline int
+  parse (CLI::App &app, int argc, char **argv)
+  {
+    try
+    {
+      app.parse (argc, argv);
+    }
+    catch (const CLI::Success &e)  // --help, --version
+    {
+      return app.exit (e);
+    }
+    catch (const CLI::ParseError &e)
+    {
+      return usageError (app, e.what ());
+    }
+    for (const CLI::Option *o : app.get_options ())
+      if (o->get_type_name ().rfind ("FLOAT", 0) == 0)
+        for (const auto &r : o->results ())
+        {
+          double v;
+          std::string why;
+          if (!detail::finiteValue (r, v, why))
+            return usageError (app, o->get_name () + ": " + why);
+        }
+    return -1;
+  }
+}
+
+/** Parse the command line of \a app, returning from main() on --help, --version or an error. */
+#define ARCFILTER_PARSE(app, argc, argv)                                   \
+  do                                                                       \
+  {                                                                        \
+    const int arcfilter_parse_rc = arcfilter_apps::parse (app, argc, argv); \
+    if (arcfilter_parse_rc >= 0)                                           \
+      return arcfilter_parse_rc;                                           \
+  } while (false)
