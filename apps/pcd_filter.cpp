@@ -257,9 +257,13 @@ main (int argc, char **argv)
         std::fprintf (csv.get (), ",%s_ms", arcfilter::StageTimer::key (static_cast<arcfilter::Stage> (i)));
       std::fprintf (csv.get (), "\n");
     }
-    auto report = [&] (std::size_t index, const std::string &file, std::size_t points, long long kept, const double *ms) {
+    std::vector<std::string> filtered_files;  // for --snapshot: the scans filtered, not those skipped
+    auto report = [&] (std::size_t index, const std::string &path, std::size_t points, long long kept, const double *ms) {
+      if (!snapshot_path.empty ())
+        filtered_files.push_back (path);
       if (!csv)
         return;
+      const std::string file = std::filesystem::path (path).filename ().string ();
       // Resident set size now (not the peak), so memory can be followed along a long run.
       long rss_pages = 0, size_pages = 0;
       if (std::FILE *statm = std::fopen ("/proc/self/statm", "r"))
@@ -268,7 +272,12 @@ main (int argc, char **argv)
           rss_pages = 0;
         std::fclose (statm);
       }
-      std::fprintf (csv.get (), "%zu,%s,%zu,%lld,%ld", index, file.c_str (), points, kept,
+      // The file name quoted (RFC 4180): names may hold commas and quotes.
+      std::string quoted = "\"";
+      for (const char ch : file)
+        quoted += ch == '"' ? std::string ("\"\"") : std::string (1, ch);
+      quoted += '"';
+      std::fprintf (csv.get (), "%zu,%s,%zu,%lld,%ld", index, quoted.c_str (), points, kept,
                     rss_pages * (::sysconf (_SC_PAGESIZE) / 1024));
       for (std::size_t i = 0; i < static_cast<std::size_t> (arcfilter::Stage::Count); ++i)
         std::fprintf (csv.get (), ",%.4f", ms[i]);
@@ -292,6 +301,9 @@ main (int argc, char **argv)
     }
     if (!metrics_path.empty ())
       arcfilter::writeTextFileAtomic (metrics_path, metrics.toJson ());
+    if (metrics.scans == 0 && metrics.scans_skipped > 0)
+      throw std::runtime_error ("every input was skipped as bad (" + std::to_string (metrics.scans_skipped) +
+                                (metrics.scans_skipped == 1 ? " file" : " files") + "): nothing was filtered");
 #ifdef ARCFILTER_HAS_SNAPSHOT
     if (!snapshot_path.empty () && !metrics.interrupted)
     {
@@ -307,7 +319,30 @@ main (int argc, char **argv)
         args.push_back ("--poses-format=" + poses_format);
       }
       args.push_back ("--");
-      args.insert (args.end (), inputs.begin (), inputs.end ());
+      // The before panel draws the scans filtered: with --skip-bad, not the files skipped.
+      struct ListFile
+      {
+        std::string path;
+        ~ListFile () { if (!path.empty ()) ::unlink (path.c_str ()); }
+      } list;
+      if (metrics.scans_skipped > 0)
+      {
+        char name[] = "/tmp/arcfilter-snapshot-XXXXXX";
+        const int fd = ::mkstemp (name);
+        if (fd < 0)
+          throw std::runtime_error (std::string ("--snapshot: cannot create a list file in /tmp: ") + std::strerror (errno));
+        list.path = name;
+        std::string text;
+        for (const auto &f : filtered_files)
+          text += f + "\n";
+        const bool ok = ::write (fd, text.data (), text.size ()) == static_cast<ssize_t> (text.size ());
+        ::close (fd);
+        if (!ok)
+          throw std::runtime_error ("--snapshot: cannot write the list of scans to " + list.path);
+        args.push_back ("@" + list.path);
+      }
+      else
+        args.insert (args.end (), inputs.begin (), inputs.end ());
       runTool (snapshot_exe, args);
     }
 #endif

@@ -55,6 +55,8 @@ def main():
     for b in data['benchmarks']:
         if b.get('aggregate_name') == 'median':
             name = b['run_name'] if 'run_name' in b else b['name'].rsplit('_median', 1)[0]
+            if name.endswith('/real_time'):  # UseRealTime() adds it
+                name = name[:-len('/real_time')]
             median[name] = b['real_time']
             if 'max_over_median' in b:
                 tail[name] = b['max_over_median']

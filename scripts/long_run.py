@@ -149,7 +149,7 @@ def main():
                   "cmake --build build-bench --target long_run_pairs); skipped.", ""]
     write_summary("long_run.py", [
         (f"resident memory growth from scan {a.scans:,} to {a.scans * a.loops:,} (the map's)",
-         f"{rss_growth / 2**20:+.2f} MiB ({map_growth / 2**20:+.2f} MiB)",
+         f"{rss_growth / 1024:+.0f} KiB ({map_growth / 1024:+.0f} KiB)",
          f"a {a.scans}-scan simulated flight looped {a.loops} times", "`python3 scripts/long_run.py`")])
     os.makedirs(os.path.dirname(a.out) or ".", exist_ok=True)
     open(a.out, "w").write("\n".join(lines))

@@ -318,6 +318,39 @@ TEST (PcdFilter, CommandLineErrorsExit2InOneReadableLine)
   EXPECT_EQ (fx.run ("--version").rc, 0);
 }
 
+TEST (PcdFilter, SkipBadWithEveryFileBadFailsAndReportsNoTimes)
+{
+  Fixture fx;
+  fs::create_directories (fx.dir / "in");
+  for (const char *n : {"a.pcd", "b.pcd"})
+    std::ofstream (fx.dir / "in" / n) << "not a point cloud\n";
+  const auto r = fx.run ((fx.dir / "in").string () + " --skip-bad -q --metrics " + (fx.dir / "m.json").string ());
+  EXPECT_EQ (r.rc, 1) << r.err;
+  EXPECT_NE (r.err.find ("pcd_filter: error: every input was skipped as bad (2 files): nothing was filtered"),
+             std::string::npos) << r.err;
+  const auto m = loadJson (fx.dir / "m.json");
+  EXPECT_EQ (m["scans"].get<int> (), 0);
+  EXPECT_EQ (m["scans_skipped"].get<int> (), 2);
+  // No scan, no time: null, not a mean of 0 ms.
+  for (const auto &kv : m["timing_ms"].items ())
+    EXPECT_TRUE (kv.value ().is_null ()) << kv.key ();
+}
+
+TEST (PcdFilter, TimingCsvQuotesFileNames)
+{
+  Fixture fx;
+  writeSequence (fx.dir / "in", 2);
+  fs::rename (fx.dir / "in" / "scan1.pcd", fx.dir / "in" / "scan1, \"odd\".pcd");
+  ASSERT_EQ (fx.run ((fx.dir / "in").string () + " --filter none -q --timing-csv " + (fx.dir / "t.csv").string ()).rc, 0);
+  std::ifstream f (fx.dir / "t.csv");
+  std::string header, row0, row1;
+  std::getline (f, header);
+  std::getline (f, row0);
+  std::getline (f, row1);
+  EXPECT_EQ (row0.rfind ("0,\"scan0.pcd\",", 0), 0u) << row0;
+  EXPECT_EQ (row1.rfind ("1,\"scan1, \"\"odd\"\".pcd\",", 0), 0u) << row1;
+}
+
 TEST (PcdFilter, NonFinitePointsAndEmptyScansAreCounted)
 {
   Fixture fx;

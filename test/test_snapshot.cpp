@@ -555,6 +555,19 @@ TEST_F (SnapshotTest, PcdFilterSnapshotRunsPcdSnapshotBesideIt)
   EXPECT_FALSE (fs::exists (dir_ / "pcd filter out" / "jpg scans")) << "nothing is written";
 }
 
+TEST_F (SnapshotTest, PcdFilterSkipBadSnapshotDrawsTheScansFiltered)
+{
+  fs::create_directories (dir_ / "with bad");
+  for (const auto &e : fs::directory_iterator (dir_ / "raw"))
+    fs::copy_file (e.path (), dir_ / "with bad" / e.path ().filename (), fs::copy_options::overwrite_existing);
+  std::ofstream (dir_ / "with bad" / "scan1b.pcd") << "not a point cloud\n";
+  const RunResult r = filter (p ("with bad") + " --filter none --skip-bad -q --output-dir " + p ("skip out") +
+                              " --snapshot " + p ("skip out/ba.png"));
+  EXPECT_EQ (r.rc, 0) << r.err;
+  EXPECT_NE (r.err.find ("scan1b.pcd"), std::string::npos) << "the skipped file is named: " << r.err;
+  EXPECT_EQ (readPng (dir_ / "skip out" / "ba.png").w, 1600) << r.err;
+}
+
 TEST_F (SnapshotTest, PcdFilterSnapshotWithoutPcdSnapshotFailsBeforeFiltering)
 {
   // A copy, not a link: pcd_filter looks beside /proc/self/exe, which resolves links.

@@ -302,7 +302,7 @@ namespace arcfilter
           for (std::size_t j = 0; j < out_scans.size (); ++j)
             emit (*out_scans[j], *out_worlds[j], *out_kept[j]);
           if (report)
-            report (m.scans, scan->path.filename ().string (), world->size (),
+            report (m.scans, scan->path.string (), world->size (),
                     batch ? -1 : static_cast<long long> (out_kept.front ()->size ()), m.timer.current ());
           m.timer.endScan ();
           ++m.scans;

@@ -36,7 +36,7 @@ namespace arcfilter
     for (std::size_t i = 0; i < static_cast<std::size_t> (Stage::Count); ++i)
     {
       const auto s = static_cast<Stage> (i);
-      if (timer.applicable (s))
+      if (timer.applicable (s) && scans > 0)  // no scan, no time: null, not 0
         t[StageTimer::key (s)] = {{"mean", timer.mean (s)}, {"max", timer.max (s)}};
       else
         t[StageTimer::key (s)] = nullptr;

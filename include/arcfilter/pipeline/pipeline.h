@@ -29,7 +29,7 @@ namespace arcfilter
 
   /** \brief Progress after each scan: scans done (incl. skipped), total. */
   using ProgressFn = std::function<void (std::size_t done, std::size_t total)>;
-  /** \brief One processed scan: its sequence position, file, points in, kept, and Table IV stage
+  /** \brief One processed scan: its sequence position, file (as listed), points in, kept, and Table IV stage
     * times in ms (indexed by Stage). In batch mode "kept" is known only at release: -1 before. */
   using ScanReportFn = std::function<void (std::size_t index, const std::string &file, std::size_t points,
                                            long long kept, const double *stage_ms)>;
