@@ -161,6 +161,31 @@ namespace
                     EXPECT_NE (readAll (fx.dir / "out" / "1.pcd").find ("FIELDS x y z ring"), std::string::npos);
                     mapAndMetricsValid (fx, 1);
                   }});
+    v.push_back ({"int64_fields_carried", [=] (const Fixture &fx) {
+                    // A timestamp in nanoseconds (U 8, beyond a double's 53 bits) and a signed I 8.
+                    fs::create_directories (fx.dir / "in");
+                    std::string data;
+                    for (int k = 0; k < 3; ++k)
+                    {
+                      const float xyz[3] = {0.1f * k, 0.f, 0.f};
+                      const std::uint64_t stamp = 1734400000123456789ull + static_cast<std::uint64_t> (k);
+                      const std::int64_t id = -5 - k;
+                      data.append (reinterpret_cast<const char *> (xyz), 12);
+                      data.append (reinterpret_cast<const char *> (&stamp), 8);
+                      data.append (reinterpret_cast<const char *> (&id), 8);
+                    }
+                    writeAll (fx.dir / "in" / "1.pcd", "VERSION 0.7\nFIELDS x y z t id\nSIZE 4 4 4 8 8\nTYPE F F F U I\n"
+                                                       "COUNT 1 1 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 3\nDATA binary\n" + data);
+                    writeAll (fx.dir / "payload", data);
+                    return in (fx) + outputs (fx) + " --filter none";
+                  }, 0, "", [] (const Fixture &fx) {
+                    const std::string out = readAll (fx.dir / "out" / "1.pcd");
+                    EXPECT_NE (out.find ("SIZE 4 4 4 8 8\nTYPE F F F U I\n"), std::string::npos) << out.substr (0, 200);
+                    const auto at = out.find ("DATA binary\n");
+                    ASSERT_NE (at, std::string::npos);
+                    EXPECT_EQ (out.substr (at + 12), readAll (fx.dir / "payload")) << "carried byte for byte";
+                    mapAndMetricsValid (fx, 1);
+                  }});
     v.push_back ({"fields_change", [=] (const Fixture &fx) {
                     goodScan (fx);
                     pcl::PointCloud<pcl::PointXYZ> c;

@@ -18,7 +18,7 @@ namespace arcfilter
         case pcl::PCLPointField::INT8: case pcl::PCLPointField::UINT8: return 1;
         case pcl::PCLPointField::INT16: case pcl::PCLPointField::UINT16: return 2;
         case pcl::PCLPointField::INT32: case pcl::PCLPointField::UINT32: case pcl::PCLPointField::FLOAT32: return 4;
-        case pcl::PCLPointField::FLOAT64: return 8;
+        case pcl::PCLPointField::INT64: case pcl::PCLPointField::UINT64: case pcl::PCLPointField::FLOAT64: return 8;
         default: return 0;
       }
     }

@@ -277,6 +277,8 @@ namespace arcfilter
         case pcl::PCLPointField::INT32:   { std::int32_t v; std::memcpy (&v, p, 4); return v; }
         case pcl::PCLPointField::UINT32:  { std::uint32_t v; std::memcpy (&v, p, 4); return v; }
         case pcl::PCLPointField::FLOAT32: { float v; std::memcpy (&v, p, 4); return v; }
+        case pcl::PCLPointField::INT64:   { std::int64_t v; std::memcpy (&v, p, 8); return static_cast<double> (v); }
+        case pcl::PCLPointField::UINT64:  { std::uint64_t v; std::memcpy (&v, p, 8); return static_cast<double> (v); }
         case pcl::PCLPointField::FLOAT64: { double v; std::memcpy (&v, p, 8); return v; }
         default: return std::numeric_limits<double>::quiet_NaN ();
       }
