@@ -62,6 +62,16 @@ add_library(arcfilter
   src/evaluation/evaluation.cpp
 )
 add_library(arcfilter::arcfilter ALIAS arcfilter)
+# The commit, for the metrics of a run (read at configure time).
+set(ARCFILTER_GIT "unknown")
+find_package(Git QUIET)
+if(GIT_FOUND AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/.git)
+  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                  OUTPUT_VARIABLE ARCFILTER_GIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  if(NOT ARCFILTER_GIT)
+    set(ARCFILTER_GIT "unknown")
+  endif()
+endif()
 configure_file(cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/arcfilter/version.h @ONLY)
 target_include_directories(arcfilter PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -15,6 +15,37 @@ namespace arcfilter_apps
 {
   constexpr int kUsageError = 2;
 
+  /** \a s fit for one line on a terminal: control bytes and bytes that are not UTF-8 (a binary
+    * file's header echoed in a message) as \xNN; valid UTF-8 (a path with accents) as it is. */
+  inline std::string
+  printable (const std::string &s)
+  {
+    std::string out;
+    auto hex = [&] (unsigned char c) {
+      static const char *digits = "0123456789abcdef";
+      out += "\\x";
+      out += digits[c >> 4];
+      out += digits[c & 15];
+    };
+    for (std::size_t i = 0; i < s.size ();)
+    {
+      const auto c = static_cast<unsigned char> (s[i]);
+      std::size_t len = c < 0x80 ? 1 : (c >> 5) == 6 ? 2 : (c >> 4) == 14 ? 3 : (c >> 3) == 30 ? 4 : 0;
+      bool ok = len > 0 && i + len <= s.size () && !(len == 1 && (c < 0x20 || c == 0x7f));
+      for (std::size_t k = 1; ok && k < len; ++k)
+        ok = (static_cast<unsigned char> (s[i + k]) >> 6) == 2;
+      if (!ok)
+      {
+        hex (c);
+        ++i;
+        continue;
+      }
+      out.append (s, i, len);
+      i += len;
+    }
+    return out;
+  }
+
   /** One line, "TOOL: error: WHAT (see --help)", and the usage exit code. */
   inline int
   usageError (const CLI::App &app, const std::string &what)

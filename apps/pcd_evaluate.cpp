@@ -141,7 +141,7 @@ main (int argc, char **argv)
   }
   catch (const std::exception &e)
   {
-    std::fprintf (stderr, "pcd_evaluate: error: %s\n", e.what ());
+    std::fprintf (stderr, "pcd_evaluate: error: %s\n", arcfilter_apps::printable (e.what ()).c_str ());
     return 1;
   }
   return 0;

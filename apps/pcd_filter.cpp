@@ -101,6 +101,7 @@ main (int argc, char **argv)
                "points (all fields unchanged) and a persistent OctoMap, and prints the per-stage\n"
                "timing table of the paper's Table IV.",
                "pcd_filter"};
+  app.option_defaults ()->always_capture_default ();  // --help and the metrics show every default
   app.set_version_flag ("--version", std::string ("pcd_filter (arcfilter) ") + ARCFILTER_VERSION);
   app.add_option ("inputs", inputs,
                   "PCD directory (natural sort order), PCD files, or a list file (@FILE, .txt, .lst)")
@@ -283,27 +284,55 @@ main (int argc, char **argv)
         std::fprintf (csv.get (), ",%.4f", ms[i]);
       std::fprintf (csv.get (), "\n");
     };
+    // The metrics say how the run ended, what it ran with (every option, defaults included) and
+    // what it read, so that a failed run never reads as a shorter successful one.
+    auto finish = [&] (const std::string &status, const std::string &error) {
+      metrics.status = status;
+      metrics.error = error;
+      metrics.tool = "pcd_filter";
+      metrics.options.clear ();
+      for (const CLI::Option *o : app.get_options ())
+      {
+        const std::string name = o->get_name ();
+        if (name.rfind ("--", 0) != 0 || name == "--help" || name == "--version")
+          continue;
+        std::string value;
+        if (o->count () > 0)
+          for (const auto &r : o->results ())
+            value += (value.empty () ? "" : " ") + r;
+        else
+          value = o->get_default_str ();
+        metrics.options.emplace_back (name, value);
+      }
+      metrics.inputs.clear ();
+      for (const auto &f : reader.files ())
+        metrics.inputs.push_back (f.string ());
+      if (!metrics_path.empty ())
+        arcfilter::writeTextFileAtomic (metrics_path, metrics.toJson ());
+    };
     try
     {
       arcfilter::runPipeline (cfg, reader, metrics,
                               [&] (std::size_t d, std::size_t t) { bar.update (d, t); },
-                              [&] (const std::string &w) { bar.interrupt (); std::fprintf (stderr, "%s: warning: %s\n", me, w.c_str ()); },
+                              [&] (const std::string &w) { bar.interrupt (); std::fprintf (stderr, "%s: warning: %s\n", me, arcfilter_apps::printable (w).c_str ()); },
                               report);
       if (csv && (std::fflush (csv.get ()) != 0 || std::ferror (csv.get ())))
         throw std::runtime_error (timing_csv + ": cannot write (disk full?)");
     }
-    catch (...)
+    catch (const std::exception &e)
     {
       bar.interrupt ();
-      if (!metrics_path.empty () && metrics.scans > 0)
-        arcfilter::writeTextFileAtomic (metrics_path, metrics.toJson ());
+      finish ("failed", arcfilter_apps::printable (e.what ()));
       throw;
     }
-    if (!metrics_path.empty ())
-      arcfilter::writeTextFileAtomic (metrics_path, metrics.toJson ());
     if (metrics.scans == 0 && metrics.scans_skipped > 0)
-      throw std::runtime_error ("every input was skipped as bad (" + std::to_string (metrics.scans_skipped) +
-                                (metrics.scans_skipped == 1 ? " file" : " files") + "): nothing was filtered");
+    {
+      const std::string why = "every input was skipped as bad (" + std::to_string (metrics.scans_skipped) +
+                              (metrics.scans_skipped == 1 ? " file" : " files") + "): nothing was filtered";
+      finish ("failed", why);
+      throw std::runtime_error (why);
+    }
+    finish (metrics.interrupted ? "interrupted" : "ok", "");
 #ifdef ARCFILTER_HAS_SNAPSHOT
     if (!snapshot_path.empty () && !metrics.interrupted)
     {
@@ -349,7 +378,7 @@ main (int argc, char **argv)
   }
   catch (const std::exception &e)
   {
-    std::fprintf (stderr, "%s: error: %s\n", me, e.what ());
+    std::fprintf (stderr, "%s: error: %s\n", me, arcfilter_apps::printable (e.what ()).c_str ());
     return 1;
   }
 

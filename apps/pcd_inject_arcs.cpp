@@ -268,7 +268,7 @@ main (int argc, char **argv)
   }
   catch (const std::exception &e)
   {
-    std::fprintf (stderr, "pcd_inject_arcs: %s\n", e.what ());
+    std::fprintf (stderr, "pcd_inject_arcs: %s\n", arcfilter_apps::printable (e.what ()).c_str ());
     return 1;
   }
   return 0;

@@ -92,7 +92,7 @@ main (int argc, char **argv)
   }
   catch (const std::exception &e)
   {
-    std::cerr << "pcd_simulate: error: " << e.what () << "\n";
+    std::cerr << "pcd_simulate: error: " << arcfilter_apps::printable (e.what ()) << "\n";
     return 1;
   }
   return 0;

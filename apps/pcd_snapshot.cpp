@@ -145,7 +145,7 @@ main (int argc, char **argv)
   }
   catch (const std::exception &e)
   {
-    std::cerr << "pcd_snapshot: error: " << e.what () << std::endl;
+    std::cerr << "pcd_snapshot: error: " << arcfilter_apps::printable (e.what ()) << std::endl;
     return 1;
   }
   catch (...)

@@ -142,7 +142,8 @@ namespace
               "duplicated field 'y'");
     bad_file ("unknown_header_line", [] { return kHead3 + "COLOR red\nWIDTH 1\nHEIGHT 1\nDATA ascii\n1 2 3\n"; },
               "unknown header line 'COLOR'");
-    bad_file ("not_a_pcd", [] { return std::string ("\x89PNG\r\n\x1a\n binary junk\n", 20); }, "unknown header line");
+    bad_file ("not_a_pcd", [] { return std::string ("\x89PNG\r\n\x1a\n binary junk\n", 20); },
+              "unknown header line '\\x89PNG");  // the binary byte escaped, not printed raw
     bad_file ("nan_viewpoint", [] { return kHead3 + "WIDTH 1\nHEIGHT 1\nVIEWPOINT nan 0 0 1 0 0 0\nDATA ascii\n1 2 3\n"; },
               "VIEWPOINT has a NaN or Inf value");
     bad_file ("inf_viewpoint", [] { return kHead3 + "WIDTH 1\nHEIGHT 1\nVIEWPOINT 0 inf 0 1 0 0 0\nDATA ascii\n1 2 3\n"; },

@@ -336,6 +336,45 @@ TEST (PcdFilter, SkipBadWithEveryFileBadFailsAndReportsNoTimes)
     EXPECT_TRUE (kv.value ().is_null ()) << kv.key ();
 }
 
+TEST (PcdFilter, MetricsSayHowTheRunEndedAndWhatItRanWith)
+{
+  Fixture fx;
+  writeSequence (fx.dir / "in", 3);
+  auto r = fx.run ((fx.dir / "in").string () + " -q --ring-spacing 1.5 --metrics " + (fx.dir / "ok.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  auto m = loadJson (fx.dir / "ok.json");
+  EXPECT_EQ (m["status"], "ok");
+  EXPECT_TRUE (m["error"].is_null ());
+  EXPECT_EQ (m["tool"]["name"], "pcd_filter");
+  EXPECT_FALSE (m["tool"]["version"].get<std::string> ().empty ());
+  EXPECT_EQ (m["inputs"]["count"].get<int> (), 3);
+  EXPECT_EQ (m["inputs"]["files"][0].get<std::string> (), (fx.dir / "in" / "scan0.pcd").string ());
+  // The filter that ran, with its own parameters only: ratf has no TPRF radius.
+  EXPECT_EQ (m["filter"]["type"], "ratf");
+  EXPECT_EQ (m["filter"]["ring_spacing_deg"].get<double> (), 1.5);
+  EXPECT_FALSE (m["filter"].contains ("radius"));
+  EXPECT_TRUE (m["filter"]["rules"]["R10_track_support"].get<bool> ());
+  // Every option, the defaults included.
+  EXPECT_EQ (m["options"]["--ring-spacing"], "1.5");
+  EXPECT_EQ (m["options"]["--octree-resolution"], "1");
+  EXPECT_EQ (m["options"]["--raycast"], "");
+
+  r = fx.run ((fx.dir / "in").string () + " -q --filter tprf --radius 0.8 --metrics " + (fx.dir / "tprf.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  m = loadJson (fx.dir / "tprf.json");
+  EXPECT_EQ (m["filter"]["radius"].get<double> (), 0.8);
+  EXPECT_NEAR (m["filter"]["beta"].get<double> (), 0.12, 1e-12);
+
+  // A run that fails says so, with its error, and covers the scans done.
+  std::ofstream (fx.dir / "in" / "scan1.pcd") << "not a point cloud\n";
+  r = fx.run ((fx.dir / "in").string () + " -q --metrics " + (fx.dir / "failed.json").string ());
+  EXPECT_EQ (r.rc, 1);
+  m = loadJson (fx.dir / "failed.json");
+  EXPECT_EQ (m["status"], "failed");
+  EXPECT_NE (m["error"].get<std::string> ().find ("scan1.pcd"), std::string::npos) << m["error"];
+  EXPECT_EQ (m["scans"].get<int> (), 1);
+}
+
 TEST (PcdFilter, TimingCsvQuotesFileNames)
 {
   Fixture fx;

@@ -1,4 +1,5 @@
 #include <arcfilter/pipeline/run_metrics.h>
+#include <arcfilter/version.h>
 
 #include <nlohmann/json.hpp>
 
@@ -8,6 +9,9 @@ namespace arcfilter
   RunMetrics::toJson () const
   {
     nlohmann::ordered_json j;
+    j["status"] = status;
+    j["error"] = error.empty () ? nlohmann::ordered_json () : nlohmann::ordered_json (error);
+    j["tool"] = {{"name", tool}, {"version", ARCFILTER_VERSION}, {"git", ARCFILTER_GIT}};
     j["scans"] = scans;
     j["scans_skipped"] = scans_skipped;
     j["empty_scans"] = empty_scans;
@@ -22,16 +26,71 @@ namespace arcfilter
     j["map_memory_bytes"] = map_memory_bytes;
     j["peak_rss_kb"] = peak_rss_kb;
     j["io_ms_mean"] = io_ms_mean;
+    // The parameters of the filter that ran, and only those, with their effective values.
     auto &f = j["filter"];
-    f["type"] = filter.type;
-    f["radius"] = filter.radius;
-    f["k"] = filter.k;
-    f["beta"] = filter.beta >= 0.0 ? filter.beta : 0.15 * filter.radius;
-    f["p_floor"] = filter.p_floor;
-    f["buffer_scans"] = filter.buffer_scans;
-    f["batch"] = filter.batch;
-    f["intensity_threshold"] = filter.intensity_threshold;
+    const FilterConfig &c = filter;
+    f["type"] = c.type;
+    if (c.type == "tprf")
+    {
+      f["radius"] = c.radius;
+      f["k"] = c.k;
+      f["beta"] = c.beta >= 0.0 ? c.beta : 0.15 * c.radius;
+      f["p_floor"] = c.p_floor;
+      f["buffer_scans"] = c.buffer_scans;
+      f["batch"] = c.batch;
+      f["threads"] = c.threads;
+    }
+    else if (c.type == "ror")
+    {
+      f["radius"] = c.radius;
+      f["k"] = c.k;
+      f["threads"] = c.threads;
+    }
+    else if (c.type == "lior")
+    {
+      f["radius"] = c.radius;
+      f["k"] = c.k;
+      f["intensity_threshold"] = c.intensity_threshold;
+      f["range_dependent_threshold"] = c.lior_range_threshold;
+    }
+    else if (c.type == "dror")
+    {
+      f["azimuth_resolution_deg"] = c.azimuth_resolution_deg;
+      f["radius_multiplier"] = c.dror_multiplier;
+      f["min_search_radius"] = c.dror_min_radius;
+      f["min_neighbors"] = c.dror_min_neighbors;
+    }
+    else if (c.type == "dsor")
+    {
+      f["k"] = c.dsor_k;
+      f["std_mul"] = c.dsor_std_mul;
+      f["range_mul"] = c.dsor_range_mul;
+    }
+    else if (c.type == "ratf")
+    {
+      f["azimuth_resolution_deg"] = c.azimuth_resolution_deg;
+      f["ring_spacing_deg"] = c.elevation_step_deg;
+      f["voxel"] = c.ratf_voxel;
+      f["rules"] = {{"R1_support", c.ratf_support},          {"R2_persistence", c.ratf_persistence},
+                    {"R3_confirmation", c.ratf_confirmation}, {"R4_free_space", c.ratf_free_space},
+                    {"R5_reach", c.ratf_reach},               {"R6_map_support", c.ratf_map_support},
+                    {"R6_map_shape", c.ratf_map_shape},       {"R7_weak", c.ratf_weak},
+                    {"R8_ring_support", c.ratf_ring_support}, {"R9_gap_support", c.ratf_gap_support},
+                    {"R10_track_support", c.ratf_track_support}};
+      f["k"] = c.ratf_k;
+      f["support_kappa"] = c.ratf_support_kappa;
+      f["tau_persist_s"] = c.ratf_tau_persist;
+      f["reach_m"] = c.ratf_reach_m;
+      f["weak_intensity"] = c.ratf_weak_intensity;
+      f["weak_k"] = c.ratf_weak_k;
+      f["weak_reference_range_m"] = c.ratf_weak_reference_range;
+    }
     j["octree_resolution"] = octree_resolution;
+    auto &o = j["options"];
+    o = nlohmann::ordered_json::object ();
+    for (const auto &kv : options)
+      o[kv.first] = kv.second;
+    j["inputs"] = {{"count", inputs.size ()}, {"files", inputs}};
     auto &t = j["timing_ms"];
     for (std::size_t i = 0; i < static_cast<std::size_t> (Stage::Count); ++i)
     {
@@ -41,6 +100,7 @@ namespace arcfilter
       else
         t[StageTimer::key (s)] = nullptr;
     }
-    return j.dump (2) + "\n";
+    // A message may quote bytes of a broken file: invalid UTF-8 is replaced, never a throw.
+    return j.dump (2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n";
   }
 }

@@ -2,15 +2,24 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <arcfilter/filters/filter_factory.h>
 #include <arcfilter/pipeline/stage_timer.h>
 
 namespace arcfilter
 {
-  /** \brief What a run over a sequence did: counts and Table IV timings. */
+  /** \brief What a run over a sequence did: how it ended, what it ran with, what it read, its
+    * counts and Table IV timings. */
   struct RunMetrics
   {
+    std::string status = "ok";           ///< ok, interrupted or failed
+    std::string error;                   ///< with status failed: the error's one line
+    std::string tool;                    ///< the program, e.g. "pcd_filter"
+    /// Every option of the tool as the run had it, defaults included ("--radius", "1.5").
+    std::vector<std::pair<std::string, std::string>> options;
+    std::vector<std::string> inputs;     ///< the scans, in the order read
     std::uint64_t scans = 0;             ///< scans processed
     std::uint64_t scans_skipped = 0;     ///< bad files skipped (on-error skip)
     std::uint64_t empty_scans = 0;       ///< scans with no finite point
