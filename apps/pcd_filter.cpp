@@ -162,6 +162,37 @@ main (int argc, char **argv)
   app.add_flag ("-q,--quiet", quiet, "No progress bar and no summary");
   ARCFILTER_PARSE (app, argc, argv);
   f.ratf_voxel = cfg.octree_resolution;  // ratf confirms voxels of the map's grid
+  {
+    // Every option acts on the chosen filter or is refused: a --radius that ratf never reads would
+    // let a user believe they tuned it.
+    const std::vector<std::pair<std::string, std::vector<std::string>>> acts_on = {
+      {"--radius", {"tprf", "ror", "lior"}},
+      {"--k", {"tprf", "ror", "lior"}},
+      {"--beta", {"tprf"}},
+      {"--p-floor", {"tprf"}},
+      {"--batch", {"tprf"}},
+      {"--intensity-threshold", {"lior"}},
+      {"--lior-range-threshold", {"lior"}},
+      {"--azimuth-resolution", {"ratf", "dror"}},
+      {"--ring-spacing", {"ratf"}},
+      {"--ratf-without", {"ratf"}},
+      {"--ratf-with", {"ratf"}},
+      {"--ratf-k", {"ratf"}},
+      {"--ratf-weak-intensity", {"ratf"}},
+      {"--ratf-weak-k", {"ratf"}},
+      {"--ratf-weak-reference-range", {"ratf"}},
+      {"--ratf-reach", {"ratf"}},
+      {"--ratf-tau-persist", {"ratf"}},
+    };
+    for (const auto &[option, filters] : acts_on)
+      if (app.count (option) > 0 && std::find (filters.begin (), filters.end (), f.type) == filters.end ())
+      {
+        std::string list;
+        for (const auto &x : filters)
+          list += (list.empty () ? "" : ", ") + x;
+        return arcfilter_apps::usageError (app, option + " does nothing with --filter " + f.type + " (it is for " + list + ")");
+      }
+  }
   for (const auto &w : ratf_without)
   {
     if (w == "support") f.ratf_support = false;
@@ -246,6 +277,7 @@ main (int argc, char **argv)
       reader.setPoses (std::move (poses));
     }
     cfg.world_frame = frame == "world";
+    cfg.filter.scan_rate = scan_rate;
     cfg.filter.threads = static_cast<unsigned> (threads);
     std::unique_ptr<std::FILE, int (*) (std::FILE *)> csv (nullptr, &std::fclose);
     if (!timing_csv.empty ())

@@ -231,7 +231,9 @@ def main():
             if k not in res:
                 # The HDL-64E's geometry at KITTI's 10 Hz: 0.18 deg between a laser's returns (0.09
                 # at 5 Hz; measured in these frames: median 0.179), 64 lasers over 26.9 deg.
-                res[k] = filter_and_score(a.build, raw, a.work, f, ['--azimuth-resolution', '0.18', '--ring-spacing', '0.4'])
+                geometry = {'dror': ['--azimuth-resolution', '0.18']}.get(f, ['--azimuth-resolution', '0.18', '--ring-spacing', '0.4']
+                                                                            if f.startswith('ratf') else [])
+                res[k] = filter_and_score(a.build, raw, a.work, f, geometry)
                 sys.stderr.write('%s real voxels lost %d\n' % (k, res[k]['voxel']['fp']))
                 save()
     if 'wads' in a.sets:

@@ -217,7 +217,7 @@ TEST (PcdFilter, EndToEndKeepsStructureDropsArcs)
   // ROR is the weaker baseline but still runs end to end; LIOR reads intensity.
   EXPECT_EQ (fx.run ((fx.dir / "in").string () + " --filter ror -q").rc, 0);
   EXPECT_EQ (fx.run ((fx.dir / "in").string () + " --filter lior -q").rc, 0);
-  const auto b = fx.run ((fx.dir / "in").string () + " --batch --map " + (fx.dir / "batch.ot").string () + " -q");
+  const auto b = fx.run ((fx.dir / "in").string () + " --filter tprf --batch --map " + (fx.dir / "batch.ot").string () + " -q");
   EXPECT_EQ (b.rc, 0) << b.err;
   EXPECT_TRUE (fs::exists (fx.dir / "batch.ot"));
 }
@@ -306,6 +306,10 @@ TEST (PcdFilter, CommandLineErrorsExit2InOneReadableLine)
     {" --no-such-option", "pcd_filter: error: The following argument was not expected: --no-such-option (see --help)\n"},
     {" --ratf-with free-space --ratf-without free-space",
      "pcd_filter: error: --ratf-with: free-space is also in --ratf-without (see --help)\n"},
+    // Every option acts on the chosen filter or is refused.
+    {" --radius 0.5", "pcd_filter: error: --radius does nothing with --filter ratf (it is for tprf, ror, lior) (see --help)\n"},
+    {" --filter tprf --ring-spacing 1", "pcd_filter: error: --ring-spacing does nothing with --filter tprf (it is for ratf) (see --help)\n"},
+    {" --filter none --k 3", "pcd_filter: error: --k does nothing with --filter none (it is for tprf, ror, lior) (see --help)\n"},
   };
   for (const auto &c : cases)
   {

@@ -1,5 +1,6 @@
 // Range-aware temporal filter: one hand-built case with a known answer per rule.
 #include <arcfilter/point_types.h>
+#include <arcfilter/filters/filter_factory.h>
 #include <arcfilter/filters/range_aware_temporal_filter.h>
 
 #include <cmath>
@@ -71,6 +72,23 @@ TEST (RangeAwareTemporalFilter, R1SupportRadiusGrowsWithRange)
   Filter g;
   g.setSupport (true, 3.0, 0.1, 1);
   EXPECT_EQ (step (g, sparse).size (), sparse.size ());
+}
+
+TEST (RangeAwareTemporalFilter, TheScanRateTurnsSecondsIntoScans)
+{
+  // tau_persist = 0.5 s is 5 scans at 10 Hz and 10 at 20 Hz: pcd_filter --scan-rate reaches ratf.
+  for (const double rate : {10.0, 20.0, 5.0})
+  {
+    arcfilter::FilterConfig c;
+    c.scan_rate = rate;
+    const auto f = std::dynamic_pointer_cast<arcfilter::RangeAwareTemporalFilter<arcfilter::PointXYZIL> > (arcfilter::makeFilter (c));
+    ASSERT_TRUE (f);
+    EXPECT_DOUBLE_EQ (f->getSensor ().scan_rate, rate);
+    EXPECT_EQ (f->persistenceScans (), static_cast<std::uint32_t> (std::ceil (0.5 * rate - 1e-9)));
+  }
+  arcfilter::FilterConfig bad;
+  bad.scan_rate = 0.0;
+  EXPECT_THROW (arcfilter::makeFilter (bad), std::invalid_argument);
 }
 
 TEST (RangeAwareTemporalFilter, R1OwnEarlierReturnsDoNotSupportAnArc)

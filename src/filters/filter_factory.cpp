@@ -62,6 +62,9 @@ namespace arcfilter
       RangeAwareTemporalFilter<PointXYZIL>::Sensor s;
       s.azimuth_step = c.azimuth_resolution_deg * M_PI / 180.0;
       s.elevation_step = c.elevation_step_deg * M_PI / 180.0;
+      if (!(c.scan_rate > 0.0) || !std::isfinite (c.scan_rate))
+        throw std::invalid_argument ("--scan-rate must be > 0 Hz");
+      s.scan_rate = c.scan_rate;
       f->setSensor (s);
       f->setSupport (c.ratf_support, c.ratf_support_kappa, 0.1, c.ratf_k);
       f->setArcReach (c.ratf_reach, c.ratf_reach_m);

@@ -80,6 +80,7 @@ namespace arcfilter
       f["k"] = c.ratf_k;
       f["support_kappa"] = c.ratf_support_kappa;
       f["tau_persist_s"] = c.ratf_tau_persist;
+      f["scan_rate_hz"] = c.scan_rate;
       f["reach_m"] = c.ratf_reach_m;
       f["weak_intensity"] = c.ratf_weak_intensity;
       f["weak_k"] = c.ratf_weak_k;

@@ -21,6 +21,7 @@ namespace arcfilter
     float intensity_threshold = 10.f;   ///< LIOR
     bool lior_range_threshold = false;  ///< LIOR range-dependent threshold
     unsigned threads = 1;               ///< worker threads of the filters that have them (0: all cores)
+    double scan_rate = 10.0;            ///< f_scan, Hz: ratf's spans in seconds become scans with it
     // Sensor geometry (DROR's alpha; the range-aware temporal filter's beam model). VLP-16 defaults.
     double azimuth_resolution_deg = 0.2;   ///< horizontal angular step between firings, deg
     double elevation_step_deg = 2.0;       ///< angle between neighbouring rings, deg
