@@ -3,7 +3,9 @@
 // The command line of every tool: one way to parse, to report a bad option and to exit.
 // Exit codes (docs/reliability.md): 0 success (and --help, --version), 1 a refused or failed
 // run, 2 a command-line error.
+#include <cctype>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
@@ -32,8 +34,16 @@ namespace arcfilter_apps
       const auto c = static_cast<unsigned char> (s[i]);
       std::size_t len = c < 0x80 ? 1 : (c >> 5) == 6 ? 2 : (c >> 4) == 14 ? 3 : (c >> 3) == 30 ? 4 : 0;
       bool ok = len > 0 && i + len <= s.size () && !(len == 1 && (c < 0x20 || c == 0x7f));
+      std::uint32_t cp = len == 1 ? c : len == 2 ? (c & 0x1f) : len == 3 ? (c & 0x0f) : (c & 0x07);
       for (std::size_t k = 1; ok && k < len; ++k)
-        ok = (static_cast<unsigned char> (s[i + k]) >> 6) == 2;
+      {
+        const auto b = static_cast<unsigned char> (s[i + k]);
+        ok = (b >> 6) == 2;
+        cp = (cp << 6) | (b & 0x3f);
+      }
+      // Overlong forms, surrogates, beyond U+10FFFF, and the C1 controls (a terminal obeys them).
+      static const std::uint32_t least[5] = {0, 0, 0x80, 0x800, 0x10000};
+      ok = ok && cp >= least[len] && !(cp >= 0xd800 && cp <= 0xdfff) && cp <= 0x10ffff && !(cp >= 0x80 && cp <= 0x9f);
       if (!ok)
       {
         hex (c);
@@ -50,9 +60,10 @@ namespace arcfilter_apps
   inline int
   usageError (const CLI::App &app, const std::string &what)
   {
-    std::fprintf (stderr, "%s: error: %s (see --help)\n", app.get_name ().c_str (), what.c_str ());
+    std::fprintf (stderr, "%s: error: %s (see --help)\n", app.get_name ().c_str (), printable (what).c_str ());
     return kUsageError;
   }
+
 
   namespace detail
   {
@@ -146,14 +157,32 @@ namespace arcfilter_apps
       return usageError (app, e.what ());
     }
     for (const CLI::Option *o : app.get_options ())
-      if (o->get_type_name ().rfind ("FLOAT", 0) == 0)
-        for (const auto &r : o->results ())
+    {
+      const std::string type = o->get_type_name ();
+      for (const auto &r : o->results ())
+      {
+        if (type.rfind ("FLOAT", 0) == 0)
         {
           double v;
           std::string why;
           if (!detail::finiteValue (r, v, why))
             return usageError (app, o->get_name () + ": " + why);
         }
+        // Whole numbers in decimal: the parser also takes 010 as octal, 0x10 as hex, and -1 for
+        // an unsigned option as 18446744073709551615.
+        else if (type.rfind ("INT", 0) == 0 || type.rfind ("UINT", 0) == 0)
+        {
+          const bool sign_ok = type.rfind ("INT", 0) == 0;
+          std::size_t k = sign_ok && !r.empty () && r[0] == '-' ? 1 : 0;
+          bool digits = k < r.size ();
+          for (; k < r.size (); ++k)
+            digits = digits && std::isdigit (static_cast<unsigned char> (r[k]));
+          if (!digits || (r.size () > 1 + (r[0] == '-') && r[r[0] == '-'] == '0'))
+            return usageError (app, o->get_name () + ": '" + r + "' is not a whole number" +
+                                      (sign_ok ? "" : " >= 0"));
+        }
+      }
+    }
     return -1;
   }
 }

@@ -139,10 +139,10 @@ main (int argc, char **argv)
     ->check (arcfilter_apps::Positive ())->capture_default_str ();
   app.add_flag ("--raycast", cfg.raycast, "Clear free space along each ray (OctoMap ray casting: several times the cost of the endpoint updates; see docs/performance.md)");
   app.add_option ("--max-range", cfg.max_range, "Ray length limit for --raycast, m (<= 0: none)")->capture_default_str ();
-  app.add_option ("--prob-hit", cfg.prob_hit, "OctoMap hit probability")->check (arcfilter_apps::Within (0.5, 1.0))->capture_default_str ();
-  app.add_option ("--prob-miss", cfg.prob_miss, "OctoMap miss probability")->check (arcfilter_apps::Within (0.0, 0.5))->capture_default_str ();
-  app.add_option ("--clamp-min", cfg.clamp_min, "OctoMap lower clamping threshold")->check (arcfilter_apps::Within (0.0, 1.0))->capture_default_str ();
-  app.add_option ("--clamp-max", cfg.clamp_max, "OctoMap upper clamping threshold")->check (arcfilter_apps::Within (0.0, 1.0))->capture_default_str ();
+  app.add_option ("--prob-hit", cfg.prob_hit, "OctoMap hit probability")->check (arcfilter_apps::Within (0.5, 1.0, true, true))->capture_default_str ();
+  app.add_option ("--prob-miss", cfg.prob_miss, "OctoMap miss probability")->check (arcfilter_apps::Within (0.0, 0.5, true, true))->capture_default_str ();
+  app.add_option ("--clamp-min", cfg.clamp_min, "OctoMap lower clamping threshold")->check (arcfilter_apps::Within (0.0, 1.0, true, true))->capture_default_str ();
+  app.add_option ("--clamp-max", cfg.clamp_max, "OctoMap upper clamping threshold")->check (arcfilter_apps::Within (0.0, 1.0, true, true))->capture_default_str ();
   app.add_option ("--frame", frame, "Frame of the points: sensor (transformed by the pose) or world")
     ->check (CLI::IsMember ({"sensor", "world"}))->capture_default_str ();
   app.add_option ("--poses", poses_file, "Pose file overriding VIEWPOINT: KITTI 3x4 or TUM 't tx ty tz qx qy qz qw'");
@@ -162,6 +162,8 @@ main (int argc, char **argv)
   app.add_flag ("-q,--quiet", quiet, "No progress bar and no summary");
   ARCFILTER_PARSE (app, argc, argv);
   f.ratf_voxel = cfg.octree_resolution;  // ratf confirms voxels of the map's grid
+  if (!(cfg.clamp_min < cfg.clamp_max))
+    return arcfilter_apps::usageError (app, "--clamp-min must be below --clamp-max");
   {
     // Every option acts on the chosen filter or is refused: a --radius that ratf never reads would
     // let a user believe they tuned it.
@@ -226,6 +228,32 @@ main (int argc, char **argv)
   std::string snapshot_exe;
   arcfilter_apps::Progress bar (!quiet);
   int rc = 0;
+  // The metrics say how the run ended, what it ran with (every option, defaults included) and
+  // what it read, so that a failed run never reads as a shorter successful one. They are written
+  // for every run that passed the output check, whatever ends it.
+  std::vector<std::pair<std::string, std::string>> run_options;
+  std::vector<std::string> run_inputs;
+  bool started = false, failure_recorded = false;
+  auto record = [&] (const std::string &status, const std::string &error) {
+    metrics.status = status;
+    metrics.error = error;
+    metrics.tool = "pcd_filter";
+    metrics.options = run_options;
+    metrics.inputs = run_inputs;
+    if (!metrics_path.empty ())
+      arcfilter::writeTextFileAtomic (metrics_path, metrics.toJson ());
+  };
+  auto recordFailure = [&] (const std::string &error) {
+    failure_recorded = true;
+    try
+    {
+      record ("failed", error);
+    }
+    catch (const std::exception &w)  // the run's own error is the one to report
+    {
+      std::fprintf (stderr, "%s: warning: %s\n", me, arcfilter_apps::printable (w.what ()).c_str ());
+    }
+  };
   try
   {
     if (!snapshot_path.empty () && cfg.output_dir.empty () && cfg.map_path.empty ())
@@ -266,6 +294,22 @@ main (int argc, char **argv)
             throw std::runtime_error (*out + ": cannot create its folder: " + ec.message ());
         }
     }
+    for (const CLI::Option *o : app.get_options ())
+    {
+      const std::string name = o->get_name ();
+      if (name.rfind ("--", 0) != 0 || name == "--help" || name == "--version")
+        continue;
+      std::string value;
+      if (o->count () > 0)
+        for (const auto &r : o->results ())
+          value += (value.empty () ? "" : " ") + r;
+      else
+        value = o->get_default_str ();
+      run_options.emplace_back (name, value);
+    }
+    for (const auto &f : reader.files ())
+      run_inputs.push_back (std::filesystem::absolute (f).string ());
+    started = true;
     if (!poses_file.empty ())
     {
       const auto fmt = poses_format == "kitti" ? arcfilter::PoseFormat::Kitti
@@ -316,32 +360,6 @@ main (int argc, char **argv)
         std::fprintf (csv.get (), ",%.4f", ms[i]);
       std::fprintf (csv.get (), "\n");
     };
-    // The metrics say how the run ended, what it ran with (every option, defaults included) and
-    // what it read, so that a failed run never reads as a shorter successful one.
-    auto finish = [&] (const std::string &status, const std::string &error) {
-      metrics.status = status;
-      metrics.error = error;
-      metrics.tool = "pcd_filter";
-      metrics.options.clear ();
-      for (const CLI::Option *o : app.get_options ())
-      {
-        const std::string name = o->get_name ();
-        if (name.rfind ("--", 0) != 0 || name == "--help" || name == "--version")
-          continue;
-        std::string value;
-        if (o->count () > 0)
-          for (const auto &r : o->results ())
-            value += (value.empty () ? "" : " ") + r;
-        else
-          value = o->get_default_str ();
-        metrics.options.emplace_back (name, value);
-      }
-      metrics.inputs.clear ();
-      for (const auto &f : reader.files ())
-        metrics.inputs.push_back (f.string ());
-      if (!metrics_path.empty ())
-        arcfilter::writeTextFileAtomic (metrics_path, metrics.toJson ());
-    };
     try
     {
       arcfilter::runPipeline (cfg, reader, metrics,
@@ -351,22 +369,20 @@ main (int argc, char **argv)
       if (csv && (std::fflush (csv.get ()) != 0 || std::ferror (csv.get ())))
         throw std::runtime_error (timing_csv + ": cannot write (disk full?)");
     }
-    catch (const std::exception &e)
+    catch (...)
     {
       bar.interrupt ();
-      finish ("failed", arcfilter_apps::printable (e.what ()));
       throw;
     }
     if (metrics.scans == 0 && metrics.scans_skipped > 0)
-    {
-      const std::string why = "every input was skipped as bad (" + std::to_string (metrics.scans_skipped) +
-                              (metrics.scans_skipped == 1 ? " file" : " files") + "): nothing was filtered";
-      finish ("failed", why);
-      throw std::runtime_error (why);
-    }
-    finish (metrics.interrupted ? "interrupted" : "ok", "");
+      throw std::runtime_error ("every input was skipped as bad (" + std::to_string (metrics.scans_skipped) +
+                                (metrics.scans_skipped == 1 ? " file" : " files") + "): nothing was filtered");
+    record (metrics.interrupted ? "interrupted" : "ok", "");
 #ifdef ARCFILTER_HAS_SNAPSHOT
-    if (!snapshot_path.empty () && !metrics.interrupted)
+    if (!snapshot_path.empty () && !metrics.interrupted && metrics.scans_skipped > 0 && !poses_file.empty ())
+      std::fprintf (stderr, "%s: warning: --snapshot: not drawn: %llu scans were skipped, so --poses no longer pairs "
+                    "one pose with each scan\n", me, static_cast<unsigned long long> (metrics.scans_skipped));
+    else if (!snapshot_path.empty () && !metrics.interrupted)
     {
       // "--opt=value" and "--" keep values and inputs that start with '-' from being read as options.
       std::vector<std::string> args{"-q", "--frame=" + frame, "--before-label=raw",
@@ -394,8 +410,8 @@ main (int argc, char **argv)
           throw std::runtime_error (std::string ("--snapshot: cannot create a list file in /tmp: ") + std::strerror (errno));
         list.path = name;
         std::string text;
-        for (const auto &f : filtered_files)
-          text += f + "\n";
+        for (const auto &f : filtered_files)  // absolute: a list's relative paths are the list's
+          text += std::filesystem::absolute (f).string () + "\n";
         const bool ok = ::write (fd, text.data (), text.size ()) == static_cast<ssize_t> (text.size ());
         ::close (fd);
         if (!ok)
@@ -410,6 +426,9 @@ main (int argc, char **argv)
   }
   catch (const std::exception &e)
   {
+    bar.interrupt ();
+    if (started && !failure_recorded)
+      recordFailure (arcfilter_apps::printable (e.what ()));
     std::fprintf (stderr, "%s: error: %s\n", me, arcfilter_apps::printable (e.what ()).c_str ());
     return 1;
   }
@@ -437,7 +456,7 @@ main (int argc, char **argv)
       std::printf ("map: %s\n", cfg.map_path.c_str ());
     if (!metrics_path.empty ())
       std::printf ("metrics: %s\n", metrics_path.c_str ());
-    if (!snapshot_path.empty () && !metrics.interrupted)
+    if (!snapshot_path.empty () && !metrics.interrupted && !(metrics.scans_skipped > 0 && !poses_file.empty ()))
       std::printf ("snapshot: %s\n", snapshot_path.c_str ());
   }
   return rc;

@@ -4,6 +4,8 @@
 #include <arcfilter/io/sequence_reader.h>
 #include <arcfilter/version.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -29,7 +31,7 @@ main (int argc, char **argv)
                "with the same camera. Label colouring: arc (label 1) red, real structure grey; in the\n"
                "before panel, points the filter removed are red when the file has no labels, orange when\n"
                "they are labelled structure. With no DISPLAY a private Xvfb is started and stopped.\n"
-               "Exit status: 0 written, 1 error.",
+               "Exit status: 0 written, 1 error, 2 command-line error.",
                "pcd_snapshot"};
   app.set_version_flag ("--version", std::string ("pcd_snapshot (arcfilter) ") + ARCFILTER_VERSION);
   app.add_option ("inputs", inputs, "INPUT [INPUT2]: raw (before) and, optionally, filtered (after); "
@@ -89,15 +91,23 @@ main (int argc, char **argv)
           all.push_back (*in);
       for (const auto &in : all)
       {
+        // What the renderer reads: a folder's or a list's scans (and the list), a file as named.
+        const std::string file = in.rfind ("@", 0) == 0 ? in.substr (1) : in;
         std::error_code ec;
-        if (std::filesystem::is_directory (in, ec))
+        if (!std::filesystem::is_directory (file, ec))
+          guard.addInput (file);
+        std::string ext = std::filesystem::path (file).extension ().string ();
+        std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
+        if (ext == ".bt" || ext == ".ot" || in == poses_file)
+          continue;
+        try
         {
-          for (const auto &e : std::filesystem::directory_iterator (in, ec))
-            if (e.is_regular_file (ec))
-              guard.addInput (e.path ());
+          guard.addInputs (arcfilter::SequenceReader::listInputs ({in}));
         }
-        else
-          guard.addInput (in);
+        catch (const std::exception &)
+        {
+          // The renderer reports an unreadable input in its own words.
+        }
       }
       const std::filesystem::path out (output);
       if (o.separate_files && (inputs.size () == 2 || !after.empty ()))

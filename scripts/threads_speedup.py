@@ -141,7 +141,7 @@ def main():
     summary = []
     for (name, w1, w2, r, lo, hi, *_), (_, p, e, elo, ehi, hw) in zip(rows, ceilings):
         if name.startswith("main job"):
-            summary.append(("`--threads 2` against 1 thread (the hardware's own ceiling)",
+            summary.append(("`--threads 2` against 1 thread (two 1-thread runs at once against one)",
                             f"{r:.2f}x ({hw:.2f}x)", f"{a.scans}-scan simulated flight, main job, median of {a.reps}",
                             "`python3 scripts/threads_speedup.py`"))
     write_summary("threads_speedup.py", summary)

@@ -233,6 +233,12 @@ namespace
                     return in (fx) + outputs (fx) + " --poses " + (fx.dir / "poses.txt").string ();
                   }, 1, "poses.txt: 1 poses for 2 scans", [] (const Fixture &fx) {
                     EXPECT_FALSE (fs::exists (fx.dir / "map.bt"));
+                    EXPECT_FALSE (fs::exists (fx.dir / "out"));
+                    // The metrics say the run failed, and why: a stale success cannot stand.
+                    const auto m = arcfilter_test::loadJson (fx.dir / "m.json");
+                    EXPECT_EQ (m["status"], "failed");
+                    EXPECT_NE (m["error"].get<std::string> ().find ("1 poses for 2 scans"), std::string::npos);
+                    EXPECT_EQ (m["scans"].get<int> (), 0);
                   }});
     v.push_back ({"poses_too_many", [=] (const Fixture &fx) {
                     goodScan (fx);
@@ -315,9 +321,19 @@ namespace
                     goodScan (fx);
                     return (fx.dir / "in" / "0.pcd").string () + " --output-dir " + (fx.dir / "in" / ".." / "in").string ();
                   }, 1, "(--output-dir) holds the input", untouched});
-    v.push_back ({"output_dir_holds_input_deeper", [=] (const Fixture &fx) {
+    v.push_back ({"output_dir_above_input", [=] (const Fixture &fx) {
+                    // A folder above the input's is no danger: the outputs are written beside it.
                     goodScan (fx);
-                    return in (fx) + " --output-dir " + fx.dir.string ();
+                    return in (fx) + " --filter tprf --output-dir " + fx.dir.string ();
+                  }, 0, "", [] (const Fixture &fx) {
+                    Cloud c;
+                    EXPECT_EQ (pcl::io::loadPCDFile ((fx.dir / "in" / "0.pcd").string (), c), 0);
+                    EXPECT_EQ (c.size (), 400u) << "the input is intact";
+                    EXPECT_TRUE (fs::exists (fx.dir / "0.pcd"));
+                  }});
+    v.push_back ({"output_dir_trailing_slash", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    return in (fx) + " --output-dir " + (fx.dir / "nothere" / ".." / "in").string () + "/";
                   }, 1, "(--output-dir) holds the input", untouched});
     v.push_back ({"metrics_is_input", [=] (const Fixture &fx) {
                     goodScan (fx);

@@ -555,6 +555,22 @@ TEST_F (SnapshotTest, PcdFilterSnapshotRunsPcdSnapshotBesideIt)
   EXPECT_FALSE (fs::exists (dir_ / "pcd filter out" / "jpg scans")) << "nothing is written";
 }
 
+TEST_F (SnapshotTest, APictureInsideTheInputFolderCanBeDrawnAgain)
+{
+  // The folder's scans are inputs; a picture beside them is not, so a second run works.
+  fs::create_directories (dir_ / "beside");
+  for (const auto &e : fs::directory_iterator (dir_ / "raw"))
+    fs::copy_file (e.path (), dir_ / "beside" / e.path ().filename (), fs::copy_options::overwrite_existing);
+  for (int run = 0; run < 2; ++run)
+  {
+    const RunResult r = snapshot (p ("beside") + " -o " + p ("beside/preview.png") + " --width 300 --height 200 -q");
+    EXPECT_EQ (r.rc, 0) << "run " << run << ": " << r.err;
+  }
+  const RunResult over = snapshot (p ("beside") + " -o " + p ("beside/scan0.pcd") + " -q");
+  EXPECT_EQ (over.rc, 1);
+  EXPECT_NE (over.err.find ("is the input"), std::string::npos) << over.err;
+}
+
 TEST_F (SnapshotTest, PcdFilterSkipBadSnapshotDrawsTheScansFiltered)
 {
   fs::create_directories (dir_ / "with bad");

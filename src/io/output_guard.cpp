@@ -26,17 +26,6 @@ namespace arcfilter
       return true;
     }
 
-    // Whether p is dir or lies under it (both resolved).
-    bool
-    within (const fs::path &p, const fs::path &dir)
-    {
-      auto a = p.begin ();
-      for (auto b = dir.begin (); b != dir.end (); ++b, ++a)
-        if (a == p.end () || *a != *b)
-          return false;
-      return true;
-    }
-
     std::string
     lower (std::string s)
     {
@@ -67,8 +56,12 @@ namespace arcfilter
   {
     std::error_code ec;
     const fs::path abs = fs::absolute (p, ec);
-    const fs::path r = fs::weakly_canonical (ec ? p : abs, ec);
-    return ec ? abs.lexically_normal () : r;
+    fs::path r = fs::weakly_canonical (ec ? p : abs, ec);
+    if (ec)
+      r = abs.lexically_normal ();
+    if (r.filename ().empty () && r.has_parent_path ())  // "out/": no trailing separator
+      r = r.parent_path ();
+    return r;
   }
 
   void
@@ -137,8 +130,11 @@ namespace arcfilter
     {
       if (fs::exists (d.resolved, ec) && !fs::is_directory (d.resolved, ec))
         throw std::runtime_error (d.path.string () + " (" + d.what + "): is a file, not a folder");
+      // An input directly in it: its files are written under their inputs' names, and a folder
+      // of raw scans would fill with filtered ones of the same names. (An input deeper down is
+      // never a target: each target is checked below.)
       for (std::size_t i = 0; i < inputs_.size (); ++i)
-        if (within (resolved_inputs_[i], d.resolved))
+        if (resolved_inputs_[i].parent_path () == d.resolved)
           throw std::runtime_error (d.path.string () + " (" + d.what + ") holds the input " + inputs_[i].string () +
                                     ": write the outputs to another folder");
       checkWritableParent (d.resolved / "x", d.path, d.what);

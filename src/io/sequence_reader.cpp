@@ -111,7 +111,8 @@ namespace arcfilter
     bool
     isListFile (const fs::path &p)
     {
-      const auto ext = p.extension ().string ();
+      std::string ext = p.extension ().string ();
+      std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
       return ext == ".txt" || ext == ".lst";
     }
 

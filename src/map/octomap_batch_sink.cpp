@@ -390,7 +390,9 @@ namespace arcfilter
   {
     namespace fs = std::filesystem;
     const fs::path target (path);
-    const bool full = target.extension () == ".ot";
+    std::string ext = target.extension ().string ();
+    std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
+    const bool full = ext == ".ot";
     fs::path dir = target.parent_path ();
     if (dir.empty ())
       dir = ".";

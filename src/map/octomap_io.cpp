@@ -15,7 +15,9 @@ namespace arcfilter
     if (!fs::is_regular_file (path, ec))
       throw std::runtime_error (path + ": no such map file");
     detail::MuteStderr mute;
-    if (fs::path (path).extension () == ".ot")
+    std::string ext = fs::path (path).extension ().string ();
+    std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
+    if (ext == ".ot")
     {
       std::unique_ptr<octomap::AbstractOcTree> t (octomap::AbstractOcTree::read (path));
       if (auto *o = dynamic_cast<octomap::OcTree *> (t.get ()))
