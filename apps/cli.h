@@ -108,35 +108,27 @@ namespace arcfilter_apps
       "in " + range);
   }
 
-  /** A finite value > 0. */
+  /** A finite value above \a lo (at or above it when \a open is false). */
   inline CLI::Validator
-  Positive ()
+  AtLeast (double lo, bool open, const std::string &name)
   {
+    const std::string bound = std::string (open ? "> " : ">= ") + detail::shortNumber (lo);
     return CLI::Validator (
-      [] (std::string &s) -> std::string {
+      [=] (std::string &s) -> std::string {
         double v;
         std::string why;
         if (!detail::finiteValue (s, v, why))
           return why;
-        return v > 0.0 ? std::string () : "must be > 0 (got " + s + ")";
+        return (open ? v > lo : v >= lo) ? std::string () : "must be " + bound + " (got " + s + ")";
       },
-      "POSITIVE");
+      name);
   }
 
+  /** A finite value > 0. */
+  inline CLI::Validator Positive () { return AtLeast (0.0, true, "POSITIVE"); }
+
   /** A finite value >= 0. */
-  inline CLI::Validator
-  NonNegative ()
-  {
-    return CLI::Validator (
-      [] (std::string &s) -> std::string {
-        double v;
-        std::string why;
-        if (!detail::finiteValue (s, v, why))
-          return why;
-        return v >= 0.0 ? std::string () : "must be >= 0 (got " + s + ")";
-      },
-      "NONNEGATIVE");
-  }
+  inline CLI::Validator NonNegative () { return AtLeast (0.0, false, "NONNEGATIVE"); }
 
   /** Parse; returns -1 to go on, else the exit code. Every floating-point option, checked or
     * not, refuses NaN and Inf: a NaN radius or threshold compares false with everything and

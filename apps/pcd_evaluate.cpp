@@ -55,17 +55,10 @@ main (int argc, char **argv)
       for (const auto &kv : filtered)
         guard.addInput (kv.second);
       for (const std::string *in : {&map_path, &poses_file, &raw_dir, &filtered_dir})
-      {
-        const std::string file = in->rfind ("@", 0) == 0 ? in->substr (1) : *in;  // @LIST: the list file
-        if (!file.empty () && std::filesystem::is_regular_file (file))
-          guard.addInput (file);
-      }
+        guard.addInputArgument (*in);
       guard.addOutputFile (errors_path, "--errors", {".csv"});
       guard.check ();
-      std::error_code ec;
-      const auto parent = std::filesystem::path (errors_path).parent_path ();
-      if (!parent.empty ())
-        std::filesystem::create_directories (parent, ec);  // as every tool makes its outputs' folders
+      guard.makeFolders ();
     }
     std::vector<arcfilter::Pose> poses;
     if (!poses_file.empty ())

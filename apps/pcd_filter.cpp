@@ -269,8 +269,7 @@ main (int argc, char **argv)
       arcfilter::OutputGuard guard;
       guard.addInputs (reader.files ());
       for (const auto &in : inputs)  // list files and pose files are inputs too
-        if (std::filesystem::is_regular_file (in.rfind ("@", 0) == 0 ? in.substr (1) : in))
-          guard.addInput (in.rfind ("@", 0) == 0 ? in.substr (1) : in);
+        guard.addInputArgument (in);
       if (!poses_file.empty ())
         guard.addInput (poses_file);
       if (!cfg.output_dir.empty ())
@@ -284,15 +283,7 @@ main (int argc, char **argv)
       if (!snapshot_path.empty ())
         guard.addOutputFile (snapshot_path, "--snapshot", {".png"});
       guard.check ();
-      // Every output's missing folders are made, as --output-dir's are.
-      for (const std::string *out : {&cfg.map_path, &metrics_path, &timing_csv, &snapshot_path})
-        if (!out->empty () && !std::filesystem::path (*out).parent_path ().empty ())
-        {
-          std::error_code ec;
-          std::filesystem::create_directories (std::filesystem::path (*out).parent_path (), ec);
-          if (ec)
-            throw std::runtime_error (*out + ": cannot create its folder: " + ec.message ());
-        }
+      guard.makeFolders ();
     }
     for (const CLI::Option *o : app.get_options ())
     {

@@ -1,11 +1,10 @@
 // pcd_snapshot: headless before/after pictures (PNG) of PCD scans, sequences and OctoMaps.
+#include <arcfilter/impl/file_name.hpp>
 #include <arcfilter/io/output_guard.h>
 #include <arcfilter/render/snapshot.h>
 #include <arcfilter/io/sequence_reader.h>
 #include <arcfilter/version.h>
 
-#include <algorithm>
-#include <cctype>
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -92,12 +91,8 @@ main (int argc, char **argv)
       for (const auto &in : all)
       {
         // What the renderer reads: a folder's or a list's scans (and the list), a file as named.
-        const std::string file = in.rfind ("@", 0) == 0 ? in.substr (1) : in;
-        std::error_code ec;
-        if (!std::filesystem::is_directory (file, ec))
-          guard.addInput (file);
-        std::string ext = std::filesystem::path (file).extension ().string ();
-        std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
+        guard.addInputArgument (in);
+        const std::string ext = arcfilter::detail::lowerExtension (in);
         if (ext == ".bt" || ext == ".ot" || in == poses_file)
           continue;
         try
@@ -117,9 +112,7 @@ main (int argc, char **argv)
       else
         guard.addOutputFile (output, "--output", {".png"});
       guard.check ();
-      std::error_code ec;
-      if (!out.parent_path ().empty ())
-        std::filesystem::create_directories (out.parent_path (), ec);  // as every tool makes its outputs' folders
+      guard.makeFolders ();
     }
     if (!poses_file.empty ())
       o.poses = arcfilter::readPoseFile (poses_file, poses_format == "kitti" ? arcfilter::PoseFormat::Kitti

@@ -15,11 +15,12 @@ import re
 import subprocess
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-TOOLS = ['pcd_filter', 'pcd_evaluate', 'pcd_snapshot', 'pcd_simulate', 'pcd_inject_arcs']
+from cli_docs import TOOLS as TOOL_PAGES
+from script_common import RESULTS_BEGIN, RESULTS_END, ROOT
+
+TOOLS = [tool for tool, _ in TOOL_PAGES]
 # Spelled in two halves so that this file passes its own check.
 HISTORY = ['ses' + 'sion']
-RESULTS_BEGIN, RESULTS_END = '<!-- results: docs/results/summary.md -->', '<!-- results end -->'
 
 
 def doc_files():

@@ -1,3 +1,4 @@
+#include <arcfilter/impl/file_name.hpp>
 #include <arcfilter/io/output_guard.h>
 
 #include <algorithm>
@@ -24,13 +25,6 @@ namespace arcfilter
         return false;
       id = {st.st_dev, st.st_ino};
       return true;
-    }
-
-    std::string
-    lower (std::string s)
-    {
-      std::transform (s.begin (), s.end (), s.begin (), [] (unsigned char c) { return std::tolower (c); });
-      return s;
     }
 
     // The nearest folder of p's that exists must be a folder the run may write into (outputs'
@@ -76,6 +70,29 @@ namespace arcfilter
   {
     for (const auto &f : files)
       addInput (f);
+  }
+
+  void
+  OutputGuard::addInputArgument (const std::string &arg)
+  {
+    const fs::path file = !arg.empty () && arg[0] == '@' ? fs::path (arg.substr (1)) : fs::path (arg);
+    std::error_code ec;
+    if (!arg.empty () && fs::is_regular_file (file, ec))
+      addInput (file);
+  }
+
+  void
+  OutputGuard::makeFolders () const
+  {
+    for (const auto &f : files_)
+    {
+      const fs::path parent = f.path.parent_path ();
+      std::error_code ec;
+      if (!parent.empty ())
+        fs::create_directories (parent, ec);
+      if (ec)
+        throw std::runtime_error (f.path.string () + " (" + f.what + "): cannot create its folder: " + ec.message ());
+    }
   }
 
   void
@@ -170,7 +187,7 @@ namespace arcfilter
         throw std::runtime_error (shown + ": is a folder, not a file");
       if (!f.extensions.empty ())
       {
-        const std::string ext = lower (f.path.extension ().string ());
+        const std::string ext = detail::lowerExtension (f.path);
         if (std::find (f.extensions.begin (), f.extensions.end (), ext) == f.extensions.end ())
         {
           std::string list;

@@ -1,3 +1,4 @@
+#include <arcfilter/impl/file_name.hpp>
 #include <arcfilter/impl/grow.hpp>
 #include <arcfilter/io/pcd_parser.h>
 #include <arcfilter/io/sequence_reader.h>
@@ -103,16 +104,13 @@ namespace arcfilter
     bool
     isPcd (const fs::path &p)
     {
-      std::string ext = p.extension ().string ();
-      std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
-      return ext == ".pcd";
+      return detail::lowerExtension (p) == ".pcd";
     }
 
     bool
     isListFile (const fs::path &p)
     {
-      std::string ext = p.extension ().string ();
-      std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
+      const std::string ext = detail::lowerExtension (p);
       return ext == ".txt" || ext == ".lst";
     }
 

@@ -1,4 +1,5 @@
 #include <arcfilter/map/octomap_batch_sink.h>
+#include <arcfilter/impl/file_name.hpp>
 #include <arcfilter/impl/mute_stderr.hpp>
 
 #include <algorithm>
@@ -390,9 +391,7 @@ namespace arcfilter
   {
     namespace fs = std::filesystem;
     const fs::path target (path);
-    std::string ext = target.extension ().string ();
-    std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
-    const bool full = ext == ".ot";
+    const bool full = detail::lowerExtension (target) == ".ot";
     fs::path dir = target.parent_path ();
     if (dir.empty ())
       dir = ".";

@@ -1,3 +1,4 @@
+#include <arcfilter/impl/file_name.hpp>
 #include <arcfilter/impl/mute_stderr.hpp>
 #include <arcfilter/map/octomap_io.h>
 
@@ -15,9 +16,7 @@ namespace arcfilter
     if (!fs::is_regular_file (path, ec))
       throw std::runtime_error (path + ": no such map file");
     detail::MuteStderr mute;
-    std::string ext = fs::path (path).extension ().string ();
-    std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
-    if (ext == ".ot")
+    if (detail::lowerExtension (path) == ".ot")
     {
       std::unique_ptr<octomap::AbstractOcTree> t (octomap::AbstractOcTree::read (path));
       if (auto *o = dynamic_cast<octomap::OcTree *> (t.get ()))

@@ -1,5 +1,6 @@
 // Loading the inputs of one snapshot panel: PCD sequences (accumulated in the world frame) and
 // OctoMaps (occupied leaves). No VTK here.
+#include <arcfilter/impl/file_name.hpp>
 #include <arcfilter/impl/mute_stderr.hpp>
 #include <arcfilter/render/scene.h>
 #include <arcfilter/io/sequence_reader.h>
@@ -26,13 +27,7 @@ namespace arcfilter
   {
     namespace
     {
-      std::string
-      lowerExtension (const fs::path &p)
-      {
-        std::string e = p.extension ().string ();
-        std::transform (e.begin (), e.end (), e.begin (), [] (unsigned char c) { return std::tolower (c); });
-        return e;
-      }
+      using detail::lowerExtension;
 
       /** The first line of a file, to check an OctoMap header before OctoMap prints its own errors. */
       std::string

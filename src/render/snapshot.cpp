@@ -1,6 +1,7 @@
 // Off-screen VTK rendering of snapshot panels to PNG. The only translation unit with VTK headers.
 #include <arcfilter/render/snapshot.h>
 #include <arcfilter/render/xvfb_guard.h>
+#include <arcfilter/impl/file_name.hpp>
 #include <arcfilter/io/sequence_reader.h>
 
 #include <algorithm>
@@ -805,9 +806,7 @@ namespace arcfilter
         if (png_path.empty ())
           throw RenderError ("no output file given");
         const fs::path out (png_path);
-        std::string ext = out.extension ().string ();
-        std::transform (ext.begin (), ext.end (), ext.begin (), [] (unsigned char c) { return std::tolower (c); });
-        if (ext != ".png")
+        if (detail::lowerExtension (out) != ".png")
           throw RenderError (png_path + ": the output must be a .png file");
         const fs::path dir = out.parent_path ().empty () ? fs::path (".") : out.parent_path ();
         std::error_code ec;

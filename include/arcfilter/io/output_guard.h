@@ -20,6 +20,9 @@ namespace arcfilter
       /** \brief A file the run reads. */
       void addInput (const std::filesystem::path &file);
       void addInputs (const std::vector<std::filesystem::path> &files);
+      /** \brief The file a command-line input names, when it is one: a scan, a map, a list file
+        * (also as "@LIST"). A folder names no file: add the scans it lists. */
+      void addInputArgument (const std::string &arg);
 
       /** \brief A file the run writes; \a what names it in messages ("--map"). When \a extensions
         * is not empty the file must end in one of them (compared without case, with the dot). */
@@ -32,6 +35,9 @@ namespace arcfilter
 
       /** \brief Throws on the first problem found; creates and writes nothing. */
       void check () const;
+      /** \brief After check(): make the missing folders of every output file, as a writer makes
+        * its output folder. \throws std::runtime_error naming the output. */
+      void makeFolders () const;
 
       /** \brief \a p with symbolic links and ".." resolved as far as it exists. */
       static std::filesystem::path resolve (const std::filesystem::path &p);
