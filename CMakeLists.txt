@@ -36,6 +36,7 @@ add_library(arcfilter
   src/common/point_types.cpp
   src/io/atomic_file.cpp
   src/io/output_guard.cpp
+  src/io/output_folder.cpp
   src/io/pcd_parser.cpp
   src/io/pose_file.cpp
   src/io/sequence_reader.cpp

@@ -68,6 +68,19 @@ main (int argc, char **argv)
         throw std::runtime_error (poses_file + ": " + std::to_string (poses.size ()) + " poses for " +
                                   std::to_string (raw_files.size ()) + " scans");
     }
+    // Scores in the frame the map was built in (its .origin sidecar), or in the local frame
+    // pcd_filter would choose: float coordinates stay exact for georeferenced data.
+    Eigen::Vector3d origin = Eigen::Vector3d::Zero ();
+    if (!map_path.empty ())
+      origin = arcfilter::readMapOrigin (map_path);
+    else if (!raw_files.empty ())
+    {
+      arcfilter::Scan first;
+      arcfilter::SequenceReader::readFile (raw_files.front (), first);
+      if (!poses.empty ())
+        first.pose = poses.front ();
+      origin = arcfilter::localOrigin (first, frame == "world");
+    }
     arcfilter::SequenceEvaluator eval (resolution);
     arcfilter::Scan raw, kept;
     pcl::PointCloud<arcfilter::PointXYZIL> raw_w, kept_w;
@@ -83,8 +96,8 @@ main (int argc, char **argv)
       any_label = any_label || raw.has_label;
       if (!poses.empty ())
         raw.pose = kept.pose = poses[i];
-      arcfilter::toWorldFrame (raw, frame == "world", raw_w);
-      arcfilter::toWorldFrame (kept, frame == "world", kept_w);
+      arcfilter::toWorldFrame (raw, frame == "world", raw_w, origin);
+      arcfilter::toWorldFrame (kept, frame == "world", kept_w, origin);
       eval.addScan (raw_w, kept_w);
     }
     if (!any_label)
@@ -95,14 +108,34 @@ main (int argc, char **argv)
 
     const auto voxel = eval.voxelLevel ();
     const auto &point = eval.pointLevel ();
+    {
+      // A resolution far from the data's scale gives scores that mean something else.
+      const std::uint64_t voxels = eval.arcVoxels () + eval.realVoxels ();
+      const std::uint64_t points = point.tp + point.fn + point.fp + point.tn;
+      char why[256] = "";
+      if (eval.outsideVoxelRange () > 0)
+        std::snprintf (why, sizeof why, "%llu points lie beyond the voxel keys' reach (1e6 voxels from the origin) and "
+                       "are scored at point level only", static_cast<unsigned long long> (eval.outsideVoxelRange ()));
+      else if (points > 0 && voxels == 0)
+        std::snprintf (why, sizeof why, "not one voxel holds a point");
+      else if (points >= 1000 && voxels * 10 >= points * 9)
+        std::snprintf (why, sizeof why, "%llu voxels for %llu points, about one per point: voxel scores are then "
+                       "point scores", static_cast<unsigned long long> (voxels), static_cast<unsigned long long> (points));
+      else if (points >= 1000 && voxels < 10)
+        std::snprintf (why, sizeof why, "only %llu voxels for %llu points: coarser than the scene",
+                       static_cast<unsigned long long> (voxels), static_cast<unsigned long long> (points));
+      if (why[0])
+        std::fprintf (stderr, "pcd_evaluate: warning: --resolution %g m: %s\n", resolution, why);
+    }
     if (!errors_path.empty ())
     {
       std::string csv = "kind,x,y,z,scans,first_scan,last_scan,points,min_range,max_range\n";
       char line[256];
       for (const auto &e : eval.voxelErrors ())
       {
+        // Centres in the world frame, whatever frame the scoring used.
         std::snprintf (line, sizeof line, "%s,%.3f,%.3f,%.3f,%u,%u,%u,%u,%.2f,%.2f\n", e.real ? "lost_real" : "kept_arc",
-                       e.x, e.y, e.z, e.scans, e.first_scan, e.last_scan, e.points, e.min_range, e.max_range);
+                       e.x + origin.x (), e.y + origin.y (), e.z + origin.z (), e.scans, e.first_scan, e.last_scan, e.points, e.min_range, e.max_range);
         csv += line;
       }
       arcfilter::writeTextFileAtomic (errors_path, csv);

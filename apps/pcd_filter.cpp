@@ -1,6 +1,8 @@
 // pcd_filter: a PCD sequence in; filtered clouds, an OctoMap and the paper's timing table out.
 #include <arcfilter/io/atomic_file.h>
+#include <arcfilter/io/output_folder.h>
 #include <arcfilter/io/output_guard.h>
+#include <arcfilter/map/octomap_io.h>
 #include <arcfilter/pipeline/pipeline.h>
 #include <arcfilter/version.h>
 
@@ -93,7 +95,7 @@ main (int argc, char **argv)
   std::string poses_file, poses_format = "auto", frame = "sensor", metrics_path, snapshot_path, timing_csv;
   double scan_rate = 10.0;
   int threads = 1;
-  bool quiet = false;
+  bool quiet = false, overwrite = false;
   std::vector<std::string> ratf_without, ratf_with;
 
   CLI::App app{"Filter transient arc noise out of a LiDAR PCD sequence and build an OctoMap.\n"
@@ -149,6 +151,7 @@ main (int argc, char **argv)
   app.add_option ("--poses-format", poses_format, "Pose file format")->check (CLI::IsMember ({"auto", "kitti", "tum"}))->capture_default_str ();
   app.add_option ("--scan-rate", scan_rate, "Scan rate, Hz")->check (arcfilter_apps::Positive ())->capture_default_str ();
   app.add_option ("--output-dir", cfg.output_dir, "Write the filtered scans here, under the input names, same fields");
+  app.add_flag ("--overwrite", overwrite, "Replace the files of a previous run in --output-dir (as its manifest names them); without it a folder that holds files is refused");
   app.add_option ("--map", cfg.map_path, "Write the OctoMap here (.bt compact binary, .ot full)");
   app.add_option ("--map-every", cfg.map_every, "Also write the map every N scans (0: only at the end)")->capture_default_str ();
   app.add_option ("--metrics", metrics_path, "Write counts and timings here as JSON");
@@ -162,6 +165,8 @@ main (int argc, char **argv)
   app.add_flag ("-q,--quiet", quiet, "No progress bar and no summary");
   ARCFILTER_PARSE (app, argc, argv);
   f.ratf_voxel = cfg.octree_resolution;  // ratf confirms voxels of the map's grid
+  if (overwrite && cfg.output_dir.empty ())
+    return arcfilter_apps::usageError (app, "--overwrite does nothing without --output-dir");
   if (!(cfg.clamp_min < cfg.clamp_max))
     return arcfilter_apps::usageError (app, "--clamp-min must be below --clamp-max");
   {
@@ -234,14 +239,26 @@ main (int argc, char **argv)
   std::vector<std::pair<std::string, std::string>> run_options;
   std::vector<std::string> run_inputs;
   bool started = false, failure_recorded = false;
+  std::unique_ptr<arcfilter::OutputFolder> folder;  // locked from the output check to the end
   auto record = [&] (const std::string &status, const std::string &error) {
     metrics.status = status;
     metrics.error = error;
     metrics.tool = "pcd_filter";
     metrics.options = run_options;
     metrics.inputs = run_inputs;
-    if (!metrics_path.empty ())
-      arcfilter::writeTextFileAtomic (metrics_path, metrics.toJson ());
+    try
+    {
+      if (!metrics_path.empty ())
+        arcfilter::writeTextFileAtomic (metrics_path, metrics.toJson ());
+    }
+    catch (...)
+    {
+      if (folder)
+        folder->finish (status);
+      throw;
+    }
+    if (folder)  // last: the metrics may be in the folder too
+      folder->finish (status);
   };
   auto recordFailure = [&] (const std::string &error) {
     failure_recorded = true;
@@ -275,7 +292,10 @@ main (int argc, char **argv)
       if (!cfg.output_dir.empty ())
         guard.addOutputDir (cfg.output_dir, "--output-dir", reader.files ());
       if (!cfg.map_path.empty ())
+      {
         guard.addOutputFile (cfg.map_path, "--map", {".bt", ".ot"});
+        guard.addOutputFile (arcfilter::mapOriginPath (cfg.map_path), "--map's origin");
+      }
       if (!metrics_path.empty ())
         guard.addOutputFile (metrics_path, "--metrics", {".json"});
       if (!timing_csv.empty ())
@@ -310,6 +330,35 @@ main (int argc, char **argv)
         throw std::runtime_error (poses_file + ": " + std::to_string (poses.size ()) + " poses for " +
                                   std::to_string (reader.size ()) + " scans");
       reader.setPoses (std::move (poses));
+    }
+    if (!cfg.output_dir.empty ())
+    {
+      // This run's files in the folder: the scans, and any other output named inside it.
+      std::vector<std::filesystem::path> names;
+      for (const auto &f : reader.files ())
+        names.push_back (f.filename ());
+      const std::filesystem::path dir = arcfilter::OutputGuard::resolve (cfg.output_dir);
+      const std::string origin_path = cfg.map_path.empty () ? "" : arcfilter::mapOriginPath (cfg.map_path);
+      for (const std::string *other : std::initializer_list<const std::string *>{&cfg.map_path, &origin_path, &metrics_path, &timing_csv, &snapshot_path})
+        if (!other->empty ())
+        {
+          const std::filesystem::path rel = arcfilter::OutputGuard::resolve (*other).lexically_relative (dir);
+          if (!rel.empty () && *rel.begin () != "..")
+            names.push_back (rel);
+        }
+      std::vector<std::filesystem::path> read = reader.files ();
+      if (!poses_file.empty ())
+        read.push_back (poses_file);
+      try
+      {
+        folder = std::make_unique<arcfilter::OutputFolder> (cfg.output_dir, "--output-dir", "pcd_filter", overwrite,
+                                                            names, read);
+      }
+      catch (...)
+      {
+        failure_recorded = true;  // a refused folder gets nothing written, metrics included
+        throw;
+      }
     }
     cfg.world_frame = frame == "world";
     cfg.filter.scan_rate = scan_rate;
@@ -412,6 +461,8 @@ main (int argc, char **argv)
       else
         args.insert (args.end (), inputs.begin (), inputs.end ());
       runTool (snapshot_exe, args);
+      if (folder)  // the picture may be in the folder too
+        folder->finish (metrics.interrupted ? "interrupted" : "ok");
     }
 #endif
   }
@@ -444,7 +495,13 @@ main (int argc, char **argv)
     if (!cfg.output_dir.empty ())
       std::printf ("filtered scans: %s\n", cfg.output_dir.c_str ());
     if (!cfg.map_path.empty ())
-      std::printf ("map: %s\n", cfg.map_path.c_str ());
+    {
+      std::printf ("map: %s", cfg.map_path.c_str ());
+      if (metrics.origin[0] != 0.0 || metrics.origin[1] != 0.0 || metrics.origin[2] != 0.0)
+        std::printf (" (in the local frame world - (%.17g, %.17g, %.17g), as %s says)", metrics.origin[0],
+                     metrics.origin[1], metrics.origin[2], arcfilter::mapOriginPath (cfg.map_path).c_str ());
+      std::printf ("\n");
+    }
     if (!metrics_path.empty ())
       std::printf ("metrics: %s\n", metrics_path.c_str ());
     if (!snapshot_path.empty () && !metrics.interrupted && !(metrics.scans_skipped > 0 && !poses_file.empty ()))

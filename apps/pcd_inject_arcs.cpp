@@ -1,6 +1,8 @@
 // pcd_inject_arcs: inject the simulator's transient arc particles (ArcModel, Table I) into a real
 // PCD sequence, with a per-point label (0 = original point, 1 = injected particle).
 #include <arcfilter/point_types.h>
+#include <arcfilter/io/output_folder.h>
+#include <arcfilter/io/output_guard.h>
 #include <arcfilter/io/pcd_sequence_writer.h>
 #include <arcfilter/io/sequence_reader.h>
 #include <arcfilter/simulation/arc_model.h>
@@ -102,7 +104,7 @@ main (int argc, char **argv)
   std::uint64_t seed = 1;
   double rate = 20.0, height = 10.0, min_range = 2.0, max_range = 60.0, clearance = 0.5;
   std::vector<double> contact;
-  bool quiet = false;
+  bool quiet = false, overwrite = false;
 
   CLI::App app{"Inject transient electric-arc particles into a real PCD sequence.\n"
                "Particles follow the simulator's ArcModel (Sec. III-B, Table I: per-axis spreads 13.77,\n"
@@ -115,7 +117,8 @@ main (int argc, char **argv)
                "pcd_inject_arcs"};
   app.set_version_flag ("--version", std::string ("pcd_inject_arcs (arcfilter) ") + ARCFILTER_VERSION);
   app.add_option ("--input", input, "Input sequence: PCD directory, PCD file or list file")->required ();
-  app.add_option ("--output-dir", output_dir, "Output directory (created)")->required ();
+  app.add_option ("--output-dir", output_dir, "Output directory (created; a folder that holds files is refused)")->required ();
+  app.add_flag ("--overwrite", overwrite, "Replace the files of a previous run in --output-dir (as its manifest names them)");
   app.add_option ("--seed", seed, "Seed of the arc model")->capture_default_str ();
   app.add_option ("--rate", rate, "Arc particles per second (the model's default for a drone is 0.6)")
       ->check (arcfilter_apps::NonNegative ())->capture_default_str ();
@@ -138,10 +141,17 @@ main (int argc, char **argv)
       throw std::invalid_argument ("--min-range must be below --max-range");
     const auto files = arcfilter::SequenceReader::listInputs ({input});
     const std::filesystem::path out_dir (output_dir);
+    {
+      arcfilter::OutputGuard guard;
+      guard.addInputs (files);
+      guard.addInputArgument (input);
+      guard.addOutputDir (out_dir, "--output-dir", files);
+      guard.check ();
+    }
+    std::vector<std::filesystem::path> names;
     for (const auto &f : files)
-      if (std::filesystem::exists (out_dir / f.filename ()) &&
-          std::filesystem::equivalent (out_dir / f.filename (), f))
-        throw std::invalid_argument (output_dir + ": would overwrite the input " + f.string ());
+      names.push_back (f.filename ());
+    arcfilter::OutputFolder folder (out_dir, "--output-dir", "pcd_inject_arcs", overwrite, names, files);
 
     // Pass 1: poses and ground levels of every slot (the acceptance of a particle born in slot s
     // needs the sensor pose of scan s).
@@ -185,7 +195,6 @@ main (int argc, char **argv)
     };
     const arcfilter::simulation::IntensityModel intensity_model;
 
-    std::filesystem::create_directories (out_dir);
     arcfilter::SequenceReader reader (files);
     arcfilter::Scan scan;
     std::size_t original = 0, injected = 0;
@@ -261,6 +270,7 @@ main (int argc, char **argv)
       original += scan.points->size ();
       injected += particles.size ();
     }
+    folder.finish ("ok");
     if (!quiet)
       std::printf ("pcd_inject_arcs: %zu scans, %zu original points, %zu injected particle points, "
                    "contact point (%.2f, %.2f, %.2f)\n",

@@ -1,4 +1,5 @@
 // pcd_simulate: a labelled VLP-16 power-line flight. All the work is in arcfilter::simulation.
+#include <arcfilter/io/output_folder.h>
 #include <arcfilter/simulation/simulator.h>
 
 #include <CLI/CLI.hpp>
@@ -8,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <thread>
 #include <unistd.h>
@@ -23,7 +25,7 @@ main (int argc, char **argv)
   std::string output_dir;
   int scans = 0;
   double duration = 0.0;
-  bool no_arcs = false, quiet = false;
+  bool no_arcs = false, quiet = false, overwrite = false;
 
   CLI::App app{"Simulate a Velodyne VLP-16 (vertically mounted) power-line inspection flight with electric-arc\n"
                "noise and per-point ground truth. Writes one binary PCD per scan (fields x y z intensity\n"
@@ -51,7 +53,8 @@ main (int argc, char **argv)
   app.add_flag ("--no-arcs", no_arcs,
                 "Noise-free twin flight: same seed gives the same real returns, arc points absent and the real "
                 "returns they occluded restored (the paper's ground-truth method)");
-  app.add_option ("-o,--output-dir", output_dir, "Output directory (created if missing)")->required ();
+  app.add_option ("-o,--output-dir", output_dir, "Output directory (created if missing; a folder that holds files is refused)")->required ();
+  app.add_flag ("--overwrite", overwrite, "Replace the files of a previous run in --output-dir (as its manifest names them)");
   app.add_option ("--threads", config.threads, "Worker threads (output does not depend on it)")
       ->check (CLI::Range (1, 256))
       ->capture_default_str ();
@@ -68,6 +71,15 @@ main (int argc, char **argv)
   try
   {
     const Simulator sim (config);
+    std::vector<std::filesystem::path> names;
+    char name[32];
+    for (int i = 0; i < sim.scanCount (); ++i)
+    {
+      std::snprintf (name, sizeof (name), "%06d.pcd", i);
+      names.emplace_back (name);
+    }
+    names.emplace_back ("manifest.json");
+    arcfilter::OutputFolder folder (output_dir, "--output-dir", "pcd_simulate", overwrite, names);
     const bool tty = !quiet && isatty (fileno (stderr));
     std::string error;
     auto progress = [tty] (int done, int total) {
@@ -83,9 +95,11 @@ main (int argc, char **argv)
     {
       if (tty)
         std::fprintf (stderr, "\n");
-      std::cerr << "pcd_simulate: error: " << error << "\n";
+      std::cerr << "pcd_simulate: error: " << arcfilter_apps::printable (error) << "\n";
+      folder.finish ("failed");
       return 1;
     }
+    folder.finish ("ok");
     if (!quiet)
       std::cout << "pcd_simulate: env " << config.environment << ", seed " << config.seed << ": wrote "
                 << sim.scanCount () << " scans and manifest.json to " << output_dir << "\n";

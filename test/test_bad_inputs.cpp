@@ -322,14 +322,15 @@ namespace
                     return (fx.dir / "in" / "0.pcd").string () + " --output-dir " + (fx.dir / "in" / ".." / "in").string ();
                   }, 1, "(--output-dir) holds the input", untouched});
     v.push_back ({"output_dir_above_input", [=] (const Fixture &fx) {
-                    // A folder above the input's is no danger: the outputs are written beside it.
+                    // A folder above the input's holds files (the input's folder): the outputs
+                    // would mix with them, so it is refused like any used folder.
                     goodScan (fx);
                     return in (fx) + " --filter tprf --output-dir " + fx.dir.string ();
-                  }, 0, "", [] (const Fixture &fx) {
+                  }, 1, "already holds", [] (const Fixture &fx) {
                     Cloud c;
                     EXPECT_EQ (pcl::io::loadPCDFile ((fx.dir / "in" / "0.pcd").string (), c), 0);
                     EXPECT_EQ (c.size (), 400u) << "the input is intact";
-                    EXPECT_TRUE (fs::exists (fx.dir / "0.pcd"));
+                    EXPECT_FALSE (fs::exists (fx.dir / "0.pcd"));
                   }});
     v.push_back ({"output_dir_trailing_slash", [=] (const Fixture &fx) {
                     goodScan (fx);
@@ -406,7 +407,8 @@ namespace
                     EXPECT_EQ (pcl::io::loadPCDFile ((fx.dir / "out" / "0.pcd").string (), c), 0);
                     EXPECT_EQ (c.size (), 400u);
                     for (const auto &e : fs::directory_iterator (fx.dir / "out"))
-                      EXPECT_EQ (e.path ().filename (), "0.pcd") << "left behind: " << e.path ();
+                      if (e.path ().filename () != ".arcfilter-manifest.json" && e.path ().filename () != ".arcfilter.lock")
+                        EXPECT_EQ (e.path ().filename (), "0.pcd") << "left behind: " << e.path ();
                     mapAndMetricsValid (fx, 1);
                   }});
     v.push_back ({"empty_directory", [=] (const Fixture &fx) {

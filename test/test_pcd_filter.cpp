@@ -1,9 +1,13 @@
 // End-to-end tests of the pcd_filter binary on generated sequences and on ../shared/data/kitti00.
 #include <arcfilter/point_types.h>
+#include <arcfilter/io/pcd_sequence_writer.h>
+#include <arcfilter/io/sequence_reader.h>
+#include <arcfilter/map/octomap_io.h>
 
 #include <cmath>
 #include <csignal>
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <cstdlib>
@@ -11,6 +15,7 @@
 #include <algorithm>
 #include <fstream>
 #include <map>
+#include <numeric>
 #include <random>
 #include <set>
 #include <sstream>
@@ -340,6 +345,241 @@ TEST (PcdFilter, SkipBadWithEveryFileBadFailsAndReportsNoTimes)
     EXPECT_TRUE (kv.value ().is_null ()) << kv.key ();
 }
 
+namespace
+{
+  std::vector<std::string>
+  filesUnder (const fs::path &dir)
+  {
+    std::vector<std::string> names;
+    for (const auto &e : fs::recursive_directory_iterator (dir))
+      if (!e.is_directory ())
+        names.push_back (e.path ().lexically_relative (dir).generic_string ());
+    std::sort (names.begin (), names.end ());
+    return names;
+  }
+}
+
+TEST (PcdFilter, UsedOutputFolderIsRefusedOrReplacedWhole)
+{
+  Fixture fx;
+  writeSequence (fx.dir / "six", 6);
+  writeSequence (fx.dir / "three", 3, 9);
+  const std::string out = (fx.dir / "out").string ();
+  auto r = fx.run ((fx.dir / "six").string () + " -q --output-dir " + out + " --metrics " + out + "/m.json");
+  ASSERT_EQ (r.rc, 0) << r.err;
+  const std::vector<std::string> six = {".arcfilter-manifest.json", ".arcfilter.lock", "m.json", "scan0.pcd", "scan1.pcd",
+                                        "scan2.pcd", "scan3.pcd", "scan4.pcd", "scan5.pcd"};
+  EXPECT_EQ (filesUnder (out), six);
+  auto manifest = loadJson (fs::path (out) / ".arcfilter-manifest.json");
+  EXPECT_EQ (manifest["status"], "ok");
+  EXPECT_EQ (manifest["tool"], "pcd_filter");
+  EXPECT_EQ (manifest["files"].size (), 7u);
+
+  // A second run into it is refused, and changes nothing.
+  r = fx.run ((fx.dir / "three").string () + " -q --output-dir " + out);
+  EXPECT_EQ (r.rc, 1);
+  EXPECT_NE (r.err.find ("already holds 7 files"), std::string::npos) << r.err;
+  EXPECT_NE (r.err.find ("--overwrite"), std::string::npos) << r.err;
+  EXPECT_EQ (countLines (r.err), 1u) << r.err;
+  EXPECT_EQ (filesUnder (out), six);
+
+  // --overwrite replaces the whole previous run: nothing stale is left beside the new scans.
+  r = fx.run ((fx.dir / "three").string () + " -q --overwrite --output-dir " + out);
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_EQ (filesUnder (out), (std::vector<std::string>{".arcfilter-manifest.json", ".arcfilter.lock", "scan0.pcd",
+                                                         "scan1.pcd", "scan2.pcd"}));
+  manifest = loadJson (fs::path (out) / ".arcfilter-manifest.json");
+  EXPECT_EQ (manifest["files"], (nlohmann::json{"scan0.pcd", "scan1.pcd", "scan2.pcd"}));
+
+  // A file no run wrote there is never removed, even with --overwrite; hidden files are no one's.
+  std::ofstream (fs::path (out) / ".DS_Store") << "x";
+  std::ofstream (fs::path (out) / "notes.txt") << "field notes";
+  r = fx.run ((fx.dir / "six").string () + " -q --overwrite --output-dir " + out);
+  EXPECT_EQ (r.rc, 1);
+  EXPECT_NE (r.err.find ("holds notes.txt, which no arcfilter run wrote there"), std::string::npos) << r.err;
+  EXPECT_TRUE (fs::exists (fs::path (out) / "notes.txt"));
+  EXPECT_TRUE (fs::exists (fs::path (out) / "scan2.pcd"));
+  fs::remove (fs::path (out) / "notes.txt");
+  r = fx.run ((fx.dir / "six").string () + " -q --overwrite --output-dir " + out);
+  EXPECT_EQ (r.rc, 0) << r.err;
+  EXPECT_TRUE (fs::exists (fs::path (out) / ".DS_Store"));
+
+  // Only hidden files: an empty folder.
+  fs::create_directories (fx.dir / "hidden_only");
+  std::ofstream (fx.dir / "hidden_only" / ".keep") << "";
+  r = fx.run ((fx.dir / "three").string () + " -q --output-dir " + (fx.dir / "hidden_only").string ());
+  EXPECT_EQ (r.rc, 0) << r.err;
+
+  // --overwrite means nothing without --output-dir.
+  r = fx.run ((fx.dir / "three").string () + " -q --overwrite --map " + (fx.dir / "m.bt").string ());
+  EXPECT_EQ (r.rc, 2);
+  EXPECT_NE (r.err.find ("--overwrite does nothing without --output-dir"), std::string::npos) << r.err;
+}
+
+TEST (PcdFilter, ConcurrentRunsIntoOneFolderAreRefused)
+{
+  Fixture fx;
+  writeSequence (fx.dir / "in", 3);
+  const fs::path out = fx.dir / "out";
+  fs::create_directories (out);
+  // Another run holding the folder: its lock, taken as pcd_filter takes it.
+  const int fd = ::open ((out / ".arcfilter.lock").c_str (), O_RDWR | O_CREAT, 0644);
+  ASSERT_GE (fd, 0);
+  ASSERT_EQ (::flock (fd, LOCK_EX | LOCK_NB), 0);
+  ASSERT_EQ (::write (fd, "4242\n", 5), 5);
+  auto r = fx.run ((fx.dir / "in").string () + " -q --output-dir " + out.string ());
+  EXPECT_EQ (r.rc, 1);
+  EXPECT_NE (r.err.find ("another run is writing into it (pid 4242)"), std::string::npos) << r.err;
+  EXPECT_EQ (countLines (r.err), 1u) << r.err;
+  EXPECT_FALSE (fs::exists (out / "scan0.pcd"));
+  ::close (fd);  // a run that ends (or dies) releases it
+  r = fx.run ((fx.dir / "in").string () + " -q --output-dir " + out.string ());
+  EXPECT_EQ (r.rc, 0) << r.err;
+  EXPECT_TRUE (fs::exists (out / "scan0.pcd"));
+}
+
+TEST (PcdSimulate, UsedOutputFolderIsRefusedOrReplacedWhole)
+{
+  Fixture fx;
+  const std::string out = (fx.dir / "sim").string ();
+  auto r = fx.runExe (PCD_SIMULATE_EXE, "--scans 6 -q -o " + out);
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_EQ (filesUnder (out).size (), 9u);  // 6 scans, manifest.json, the folder's manifest and lock
+  r = fx.runExe (PCD_SIMULATE_EXE, "--scans 3 -q -o " + out);
+  EXPECT_EQ (r.rc, 1);
+  EXPECT_NE (r.err.find ("already holds 7 files"), std::string::npos) << r.err;
+  r = fx.runExe (PCD_SIMULATE_EXE, "--scans 3 -q --overwrite -o " + out);
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_EQ (filesUnder (out), (std::vector<std::string>{".arcfilter-manifest.json", ".arcfilter.lock", "000000.pcd",
+                                                         "000001.pcd", "000002.pcd", "manifest.json"}));
+  EXPECT_EQ (loadJson (fs::path (out) / "manifest.json")["scans"].size (), 3u);
+}
+
+namespace
+{
+  std::string
+  slurp (const fs::path &p)
+  {
+    std::ifstream f (p, std::ios::binary);
+    return std::string ((std::istreambuf_iterator<char> (f)), std::istreambuf_iterator<char> ());
+  }
+
+  std::string
+  viewpointLine (const std::string &pcd)
+  {
+    const auto at = pcd.find ("\nVIEWPOINT ");
+    return at == std::string::npos ? "" : pcd.substr (at + 1, pcd.find ('\n', at + 1) - at - 1);
+  }
+
+  std::string
+  withoutViewpoint (std::string pcd)
+  {
+    const std::string line = viewpointLine (pcd);
+    return line.empty () ? pcd : pcd.erase (pcd.find (line), line.size ());
+  }
+
+  /** An ASCII PCD of \a c (world frame) moved by \a shift; x y z as FLOAT64 when \a dbl. */
+  void
+  writeWorldPcd (const fs::path &file, const Cloud &c, const Eigen::Vector3d &shift, bool dbl, const arcfilter::Pose &pose)
+  {
+    std::ofstream f (file);
+    char line[256];
+    f << "VERSION 0.7\nFIELDS x y z intensity label\nSIZE " << (dbl ? "8 8 8" : "4 4 4") << " 4 4\nTYPE F F F F U\n"
+      << "COUNT 1 1 1 1 1\nWIDTH " << c.size () << "\nHEIGHT 1\n";
+    std::snprintf (line, sizeof line, "VIEWPOINT %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", pose.t.x () + shift.x (),
+                   pose.t.y () + shift.y (), pose.t.z () + shift.z (), pose.q.w (), pose.q.x (), pose.q.y (), pose.q.z ());
+    f << line << "POINTS " << c.size () << "\nDATA ascii\n";
+    for (const auto &p : c)
+    {
+      std::snprintf (line, sizeof line, "%.17g %.17g %.17g %.9g %u\n", double (p.x) + shift.x (), double (p.y) + shift.y (),
+                     double (p.z) + shift.z (), p.intensity, p.label);
+      f << line;
+    }
+  }
+}
+
+TEST (PcdFilter, GeoreferencedFlightIsFilteredAsNearTheOrigin)
+{
+  Fixture fx;
+  writeSequence (fx.dir / "near", 20);
+  // The same flight 5,000 km north (UTM-like), its VIEWPOINTs in full precision.
+  const Eigen::Vector3d S (500000.0, 5000000.0, 0.0);
+  const auto files = arcfilter::SequenceReader::listInputs ({(fx.dir / "near").string ()});
+  {
+    arcfilter::PcdSequenceWriter far (fx.dir / "far");
+    for (const auto &f : files)
+    {
+      arcfilter::Scan scan;
+      arcfilter::SequenceReader::readFile (f, scan);
+      scan.viewpoint_origin += S;
+      pcl::Indices all (scan.points->size ());
+      std::iota (all.begin (), all.end (), 0);
+      far.write (scan, all);
+    }
+  }
+  auto run = [&] (const std::string &tag, const std::string &extra) {
+    return fx.run ((fx.dir / tag).string () + " -q --output-dir " + (fx.dir / ("out_" + tag)).string () + " --map " +
+                   (fx.dir / (tag + ".bt")).string () + " --metrics " + (fx.dir / (tag + ".json")).string () + extra);
+  };
+  auto r = run ("near", "");
+  ASSERT_EQ (r.rc, 0) << r.err;
+  r = run ("far", "");
+  ASSERT_EQ (r.rc, 0) << r.err;
+  const auto mn = loadJson (fx.dir / "near.json"), mf = loadJson (fx.dir / "far.json");
+  EXPECT_EQ (mn["origin"], (nlohmann::json{0.0, 0.0, 0.0}));
+  EXPECT_EQ (mf["origin"], (nlohmann::json{500000.0, 5000000.0, 0.0}));
+  EXPECT_EQ (arcfilter::readMapOrigin ((fx.dir / "far.bt").string ()), S);
+  ASSERT_GT (mn["points_removed"].get<int> (), 0);
+  EXPECT_EQ (mf["points_kept"], mn["points_kept"]);
+  for (const auto &f : files)
+  {
+    const std::string near = slurp (fx.dir / "out_near" / f.filename ()), far = slurp (fx.dir / "out_far" / f.filename ());
+    // Exactly the same points kept, byte for byte, and the VIEWPOINT written back as it was read.
+    EXPECT_EQ (withoutViewpoint (near), withoutViewpoint (far)) << f.filename ();
+    EXPECT_EQ (viewpointLine (far), viewpointLine (slurp (fx.dir / "far" / f.filename ()))) << f.filename ();
+  }
+  EXPECT_EQ (viewpointLine (slurp (fx.dir / "out_far" / "scan1.pcd")).substr (0, 32), "VIEWPOINT 500005.5 5000000 3 0.9");
+  // The map is built in the local frame: the same tree, its origin beside it.
+  EXPECT_EQ (slurp (fx.dir / "near.bt"), slurp (fx.dir / "far.bt"));
+  // pcd_evaluate reads the origin back and scores both alike.
+  const auto en = fx.runExe (PCD_EVALUATE_EXE, "--raw " + (fx.dir / "near").string () + " --filtered " +
+                                                   (fx.dir / "out_near").string () + " --map " + (fx.dir / "near.bt").string ());
+  const auto ef = fx.runExe (PCD_EVALUATE_EXE, "--raw " + (fx.dir / "far").string () + " --filtered " +
+                                                   (fx.dir / "out_far").string () + " --map " + (fx.dir / "far.bt").string ());
+  ASSERT_EQ (ef.rc, 0) << ef.err;
+  EXPECT_EQ (ef.out, en.out);
+
+  // World-frame points in FLOAT64 fields, 5,000 km away, against the same points near the origin.
+  fs::create_directories (fx.dir / "near_w");
+  fs::create_directories (fx.dir / "far_w");
+  for (const auto &f : files)
+  {
+    arcfilter::Scan scan;
+    arcfilter::SequenceReader::readFile (f, scan);
+    Cloud world;
+    arcfilter::toWorldFrame (scan, false, world);
+    writeWorldPcd (fx.dir / "near_w" / f.filename (), world, Eigen::Vector3d::Zero (), false, scan.pose);
+    writeWorldPcd (fx.dir / "far_w" / f.filename (), world, S, true, scan.pose);
+  }
+  ASSERT_EQ ((r = run ("near_w", " --frame world")).rc, 0) << r.err;
+  ASSERT_EQ ((r = run ("far_w", " --frame world")).rc, 0) << r.err;
+  EXPECT_EQ (loadJson (fx.dir / "far_w.json")["points_kept"], loadJson (fx.dir / "near_w.json")["points_kept"]);
+  for (const auto &f : files)
+  {
+    arcfilter::Scan near, far;
+    arcfilter::SequenceReader::readFile (fx.dir / "out_near_w" / f.filename (), near);
+    arcfilter::SequenceReader::readFile (fx.dir / "out_far_w" / f.filename (), far);
+    ASSERT_EQ (far.blob->fields[0].datatype, pcl::PCLPointField::FLOAT64) << "fields carried as they were";
+    Cloud wn, wf;
+    arcfilter::toWorldFrame (near, true, wn);
+    arcfilter::toWorldFrame (far, true, wf, S);
+    ASSERT_EQ (wn.size (), wf.size ()) << f.filename ();
+    // A double holds 5,000 km to 1e-9 m: the far file cannot hold a float's last bits near 0.
+    for (std::size_t i = 0; i < wn.size (); ++i)
+      ASSERT_LT ((wn[i].getVector3fMap () - wf[i].getVector3fMap ()).norm (), 1e-6f) << f.filename () << " point " << i;
+  }
+}
+
 TEST (PcdFilter, MetricsSayHowTheRunEndedAndWhatItRanWith)
 {
   Fixture fx;
@@ -546,6 +786,8 @@ TEST (PcdFilter, SignalsFinishTheScanAndWriteValidOutputs)
     std::size_t written = 0;
     for (const auto &e : fs::directory_iterator (out))
     {
+      if (e.path ().extension () != ".pcd")
+        continue;  // the folder's manifest and lock
       Cloud c;
       EXPECT_EQ (pcl::io::loadPCDFile (e.path ().string (), c), 0) << e.path ();
       ++written;

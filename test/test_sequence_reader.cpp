@@ -317,13 +317,14 @@ TEST (PcdSequenceWriter, KeepsEveryFieldAndTheViewpoint)
   Scan far;
   SequenceReader::readFile (d.path / "far.pcd", far);
   EXPECT_NE ((*far.points).sensor_origin_.x (), c.sensor_origin_.x ());  // rounded by PCL: 4538.13
-  EXPECT_EQ (far.viewpoint_origin, far.points->sensor_origin_);
-  far.viewpoint_origin = c.sensor_origin_;  // the writer writes the scan's VIEWPOINT, not its points' origin
+  EXPECT_EQ (Eigen::Vector3f (far.viewpoint_origin.cast<float> ()), Eigen::Vector3f (far.points->sensor_origin_.head<3> ()));
+  // The writer writes the scan's VIEWPOINT, not its points' origin.
+  far.viewpoint_origin = c.sensor_origin_.head<3> ().cast<double> ();
   w.write (far, {0});
   Scan again;
   SequenceReader::readFile (d.path / "out" / "far.pcd", again);
   EXPECT_EQ (again.points->sensor_origin_, c.sensor_origin_);
-  EXPECT_EQ (again.points->sensor_orientation_.coeffs (), far.viewpoint_orientation.coeffs ());
+  EXPECT_EQ (again.viewpoint_orientation.coeffs (), far.viewpoint_orientation.coeffs ());
   // No temporary left behind.
   std::size_t n = 0;
   for (const auto &e : fs::directory_iterator (d.path / "out"))
@@ -332,6 +333,41 @@ TEST (PcdSequenceWriter, KeepsEveryFieldAndTheViewpoint)
 
   writeText (d.path / "afile", "x");
   EXPECT_THROW (arcfilter::PcdSequenceWriter (d.path / "afile"), InputError);
+}
+
+TEST (PcdSequenceWriter, GeoreferencedViewpointAndFloat64PointsComeBackExactly)
+{
+  TempDir d;
+  // UTM coordinates: a float holds 512361.872 as 512361.875 and 5412332.3 as 5412332.5.
+  writeText (d.path / "utm.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\n"
+                                 "VIEWPOINT 512361.872 5412332.300 101.25 0.7071067811865476 0 0 0.7071067811865476\n"
+                                 "POINTS 2\nDATA ascii\n512370.123 5412340.456 99.5\n512380.001 5412350.002 98.25\n");
+  Scan s;
+  SequenceReader::readFile (d.path / "utm.pcd", s);
+  EXPECT_EQ (s.pose.t, Eigen::Vector3d (512361.872, 5412332.3, 101.25));
+  arcfilter::PcdSequenceWriter w (d.path / "out");
+  w.write (s, {1});
+  std::ifstream f (d.path / "out" / "utm.pcd", std::ios::binary);
+  const std::string text ((std::istreambuf_iterator<char> (f)), std::istreambuf_iterator<char> ());
+  EXPECT_NE (text.find ("\nVIEWPOINT 512361.872 5412332.3 101.25 0.7071067811865476 0 0 0.7071067811865476\n"),
+             std::string::npos) << text.substr (0, 300);
+  Scan back;
+  SequenceReader::readFile (d.path / "out" / "utm.pcd", back);
+  EXPECT_EQ (back.pose.t, s.pose.t);
+  // The local frame takes the kilometres away in double, before the float cloud.
+  const Eigen::Vector3d origin = arcfilter::localOrigin (back, true);
+  EXPECT_EQ (origin, Eigen::Vector3d (512000.0, 5412000.0, 0.0));
+  pcl::PointCloud<arcfilter::PointXYZIL> local;
+  arcfilter::toWorldFrame (back, true, local, origin);
+  ASSERT_EQ (local.size (), 1u);
+  EXPECT_FLOAT_EQ (local[0].x, 380.001f);
+  EXPECT_FLOAT_EQ (local[0].y, 350.002f);
+  EXPECT_FLOAT_EQ (local[0].z, 98.25f);
+  EXPECT_FLOAT_EQ (local.sensor_origin_.x (), 361.872f);
+  // In the sensor frame the origin comes from the pose.
+  EXPECT_EQ (arcfilter::localOrigin (back, false), Eigen::Vector3d (512000.0, 5412000.0, 0.0));
+  Scan near;
+  EXPECT_EQ (arcfilter::localOrigin (near, false), Eigen::Vector3d::Zero ());
 }
 
 TEST (PcdSequenceWriter, WritesTheKeptPointsInOrderAcrossRunsAndGaps)

@@ -1,6 +1,9 @@
 // pcd_snapshot and arcfilter::render: PNGs at the requested size, not blank, red arcs that vanish
 // once removed, OctoMaps, one-line errors, and never an Xvfb left running (DISPLAY unset).
 #include <arcfilter/point_types.h>
+#include <arcfilter/io/pcd_sequence_writer.h>
+#include <arcfilter/io/sequence_reader.h>
+#include <arcfilter/map/octomap_io.h>
 #include <arcfilter/render/snapshot.h>
 #include <arcfilter/render/xvfb_guard.h>
 
@@ -422,6 +425,37 @@ TEST_F (SnapshotTest, OctoMapBinaryAndFullAsCubes)
   EXPECT_EQ (readPng (dir_ / "pcd_map.png").w, 600);
 }
 
+TEST_F (SnapshotTest, GeoreferencedScansAndMapDrawAsNearTheOrigin)
+{
+  // The same scans and map 5,000 km north: drawn in their local frame, the same picture.
+  const Eigen::Vector3d S (500000.0, 5000000.0, 0.0);
+  for (const char *side : {"near", "far"})
+  {
+    const fs::path root = dir_ / "geo" / side;
+    arcfilter::PcdSequenceWriter w (root / "raw");
+    for (const auto &f : arcfilter::SequenceReader::listInputs ({(dir_ / "raw").string ()}))
+    {
+      arcfilter::Scan scan;
+      arcfilter::SequenceReader::readFile (f, scan);
+      if (std::string (side) == "far")
+        scan.viewpoint_origin += S;
+      pcl::Indices all (scan.points->size ());
+      for (std::size_t i = 0; i < all.size (); ++i)
+        all[i] = static_cast<int> (i);
+      w.write (scan, all);
+    }
+    fs::copy_file (dir_ / "map.bt", root / "map.bt");
+    if (std::string (side) == "far")
+      arcfilter::writeMapOrigin ((root / "map.bt").string (), S);
+    const RunResult r = snapshot (p ("geo/" + std::string (side) + "/raw") + " --after " + p ("geo/" + std::string (side) + "/map.bt") +
+                                  " --width 400 --height 300 --output " + p ("geo/" + std::string (side) + ".png"));
+    ASSERT_EQ (r.rc, 0) << r.err;
+  }
+  const Image near = readPng (dir_ / "geo" / "near.png"), far = readPng (dir_ / "geo" / "far.png");
+  EXPECT_GT (foregroundPixels (near), 1000u);
+  EXPECT_TRUE (near.rgb == far.rgb);
+}
+
 TEST_F (SnapshotTest, RunsWithoutDisplayAndLeavesNoXvfb)
 {
   const RunResult r = snapshot (p ("raw") + " -o " + p ("v.png") + " --width 300 --height 200 -v");
@@ -541,7 +575,7 @@ TEST_F (SnapshotTest, PcdFilterSnapshotRunsPcdSnapshotBesideIt)
   // --filter none keeps the arcs: red on both sides.
   EXPECT_GT (redPixels (img, 0, 800), 100u);
   EXPECT_GT (redPixels (img, 800, 1600), 100u);
-  const RunResult loud = filter (args);
+  const RunResult loud = filter (args + " --overwrite");  // the same run again, into its own folder
   ASSERT_EQ (loud.rc, 0) << loud.err;
   EXPECT_NE (loud.out.find ("snapshot: " + (dir_ / "pcd filter out" / "before after.png").string ()), std::string::npos);
   EXPECT_EQ (loud.out.find ("pcd_snapshot"), std::string::npos) << "pcd_snapshot runs quiet";

@@ -120,16 +120,16 @@ namespace arcfilter
   }
 
   void
-  parsePcd (const std::string &bytes, pcl::PCLPointCloud2 &cloud, Eigen::Vector4f &origin,
-            Eigen::Quaternionf &orientation)
+  parsePcd (const std::string &bytes, pcl::PCLPointCloud2 &cloud, Eigen::Vector3d &origin,
+            Eigen::Quaterniond &orientation)
   {
     std::vector<std::uint8_t> data;  // the blob's memory outlives the reset, for the next scan
     data.swap (cloud.data);
     cloud = pcl::PCLPointCloud2 ();
     data.clear ();
     cloud.data.swap (data);
-    origin = Eigen::Vector4f::Zero ();
-    orientation = Eigen::Quaternionf::Identity ();
+    origin = Eigen::Vector3d::Zero ();
+    orientation = Eigen::Quaterniond::Identity ();
     if (bytes.empty ())
       fail ("empty file (0 bytes)");
 
@@ -198,9 +198,8 @@ namespace arcfilter
           if (end != w[i].c_str () + w[i].size ())
             fail ("VIEWPOINT value '" + w[i].substr (0, 20) + "' is not a number");
         }
-        origin = Eigen::Vector4f (static_cast<float> (v[0]), static_cast<float> (v[1]), static_cast<float> (v[2]), 0.f);
-        orientation = Eigen::Quaternionf (static_cast<float> (v[3]), static_cast<float> (v[4]),
-                                          static_cast<float> (v[5]), static_cast<float> (v[6]));
+        origin = Eigen::Vector3d (v[0], v[1], v[2]);
+        orientation = Eigen::Quaterniond (v[3], v[4], v[5], v[6]);
       }
       else if (key == "DATA")
       {

@@ -26,8 +26,8 @@ namespace arcfilter
   }
 
   ScanPrefetcher::ScanPrefetcher (SequenceReader &reader, bool points_in_world, bool skip_bad, bool background,
-                                  std::size_t depth, Prepare prepare, unsigned threads)
-    : reader_ (reader), points_in_world_ (points_in_world), skip_bad_ (skip_bad), depth_ (std::max<std::size_t> (depth, 1)),
+                                  std::size_t depth, Prepare prepare, unsigned threads, const Eigen::Vector3d &origin)
+    : reader_ (reader), points_in_world_ (points_in_world), skip_bad_ (skip_bad), origin_ (origin), depth_ (std::max<std::size_t> (depth, 1)),
       prepare_ (std::move (prepare)), pools_ (std::make_shared<Pools> ()), claim_ (reader.position ()), deliver_ (reader.position ()), end_ (reader.size ())
   {
     driven_ = background && threads == 0;
@@ -51,14 +51,15 @@ namespace arcfilter
   {
     // The scan's points moved to the world frame, and what \a prepare makes of them.
     void
-    finishItem (ScanPrefetcher::Item &item, bool points_in_world, const ScanPrefetcher::Prepare &prepare)
+    finishItem (ScanPrefetcher::Item &item, bool points_in_world, const Eigen::Vector3d &origin,
+                const ScanPrefetcher::Prepare &prepare)
     {
       item.kind = ScanPrefetcher::Item::Kind::Scan;
       // The pipeline needs the points only in the world frame: transformed in place, they cost
       // no second cloud per scan.
       item.world = std::move (item.scan.points);
       item.scan.points = item.world;
-      toWorldFrame (item.scan, points_in_world, *item.world);
+      toWorldFrame (item.scan, points_in_world, *item.world, origin);
       item.scan.points.reset ();
       if (prepare)
         item.prepared = prepare (*item.world);
@@ -95,7 +96,7 @@ namespace arcfilter
       lend (item.scan, pools_);
       reader_.read (i, item.scan, buffer);
       // Driven, the reading thread prepares only when it has nothing else to do (readAhead()).
-      finishItem (item, points_in_world_, driven_ ? Prepare () : prepare_);
+      finishItem (item, points_in_world_, origin_, driven_ ? Prepare () : prepare_);
     }
     catch (const InputError &)
     {

@@ -328,8 +328,8 @@ namespace arcfilter
     // A blob and cloud that nothing else holds are refilled in place: their memory is reused.
     if (!scan.blob || scan.blob.use_count () != 1)
       scan.blob.reset (new pcl::PCLPointCloud2);
-    Eigen::Vector4f origin;
-    Eigen::Quaternionf orientation;
+    Eigen::Vector3d origin;
+    Eigen::Quaterniond orientation;
     try
     {
       parsePcd (bytes, *scan.blob, origin, orientation);
@@ -369,14 +369,14 @@ namespace arcfilter
 
     if (!origin.allFinite () || !orientation.coeffs ().allFinite ())
       throw InputError (file, "VIEWPOINT has a NaN or Inf value");
-    const float qn = orientation.norm ();
-    if (!(qn > 1e-6f))
+    const double qn = orientation.norm ();
+    if (!(qn > 1e-6))
       throw InputError (file, "VIEWPOINT quaternion is zero");
-    if (std::abs (qn - 1.f) > 1e-2f)
+    if (std::abs (qn - 1.0) > 1e-2)
       throw InputError (file, "VIEWPOINT quaternion norm is " + std::to_string (qn) + ", not 1");
     scan.pose = Pose ();
-    scan.pose.t = origin.head<3> ().cast<double> ();
-    scan.pose.q = orientation.cast<double> ().normalized ();
+    scan.pose.t = origin;
+    scan.pose.q = orientation.normalized ();
 
     scan.has_intensity = fi != nullptr;
     scan.has_label = fl != nullptr;
@@ -407,22 +407,77 @@ namespace arcfilter
       }
     }
     pts.is_dense = scan.non_finite == 0;
-    pts.sensor_origin_ = origin;
-    pts.sensor_orientation_ = orientation;
+    pts.sensor_origin_ = Eigen::Vector4f (static_cast<float> (origin.x ()), static_cast<float> (origin.y ()),
+                                          static_cast<float> (origin.z ()), 0.f);
+    pts.sensor_orientation_ = orientation.cast<float> ();
     scan.viewpoint_origin = origin;
     scan.viewpoint_orientation = orientation;
   }
 
+  namespace
+  {
+    // Each point's x y z as the file holds them, in double: a world-frame file's FLOAT64 fields
+    // keep their millimetres until the local origin is subtracted.
+    template <typename Visit> void
+    forEachStoredXyz (const pcl::PCLPointCloud2 &b, Visit &&visit)
+    {
+      const pcl::PCLPointField *f[3] = {nullptr, nullptr, nullptr};
+      for (const auto &field : b.fields)
+        for (int a = 0; a < 3; ++a)
+          if (field.name == std::string (1, static_cast<char> ('x' + a)))
+            f[a] = &field;
+      if (!f[0] || !f[1] || !f[2])
+        return;
+      std::size_t k = 0;
+      for (std::uint32_t row = 0; row < b.height; ++row)
+        for (std::uint32_t col = 0; col < b.width; ++col, ++k)
+        {
+          const std::uint8_t *pp = b.data.data () + static_cast<std::size_t> (row) * b.row_step +
+                                   static_cast<std::size_t> (col) * b.point_step;
+          if (!visit (k, Eigen::Vector3d (readValue (pp + f[0]->offset, f[0]->datatype),
+                                          readValue (pp + f[1]->offset, f[1]->datatype),
+                                          readValue (pp + f[2]->offset, f[2]->datatype))))
+            return;
+        }
+    }
+  }
+
   void
-  toWorldFrame (const Scan &scan, bool points_in_world, pcl::PointCloud<PointXYZIL> &world)
+  toWorldFrame (const Scan &scan, bool points_in_world, pcl::PointCloud<PointXYZIL> &world,
+                const Eigen::Vector3d &origin)
   {
     if (&world != scan.points.get ())
       world = *scan.points;
-    const Eigen::Isometry3f T = scan.pose.transform ().cast<float> ();
+    Eigen::Isometry3d local = scan.pose.transform ();
+    local.translation () -= origin;
+    const Eigen::Isometry3f T = local.cast<float> ();
     if (!points_in_world)
       for (auto &p : world)
         p.getVector3fMap () = T * p.getVector3fMap ();
+    else if (!origin.isZero () && scan.blob && world.size () == static_cast<std::size_t> (scan.blob->width) * scan.blob->height)
+      forEachStoredXyz (*scan.blob, [&] (std::size_t k, const Eigen::Vector3d &p) {
+        world[k].getVector3fMap () = (p - origin).cast<float> ();
+        return true;
+      });
     world.sensor_origin_ = Eigen::Vector4f (T.translation ().x (), T.translation ().y (), T.translation ().z (), 0.f);
     world.sensor_orientation_ = Eigen::Quaternionf (T.linear ());
+  }
+
+  Eigen::Vector3d
+  localOrigin (const Scan &first, bool points_in_world)
+  {
+    Eigen::Vector3d where = first.pose.t;
+    if (points_in_world && first.blob)
+    {
+      bool found = false;
+      forEachStoredXyz (*first.blob, [&] (std::size_t, const Eigen::Vector3d &p) {
+        found = p.allFinite ();
+        if (found)
+          where = p;
+        return !found;
+      });
+    }
+    const auto km = [] (double v) { return std::isfinite (v) ? std::round (v / 1000.0) * 1000.0 + 0.0 : 0.0; };  // + 0.0: no -0
+    return Eigen::Vector3d (km (where.x ()), km (where.y ()), km (where.z ()));
   }
 }

@@ -4,6 +4,7 @@
 #include <arcfilter/filters/filter_factory.h>
 #include <arcfilter/filters/lior.h>
 #include <arcfilter/map/octomap_batch_sink.h>
+#include <arcfilter/map/octomap_io.h>
 #include <arcfilter/io/pcd_sequence_writer.h>
 #include <arcfilter/pipeline/pipeline.h>
 #include <arcfilter/filters/range_aware_temporal_filter.h>
@@ -167,8 +168,31 @@ namespace arcfilter
     // scheduler kept each thread on its core and the two that shared one had the most work. With
     // N > 2, N - 1 threads read (several scans at once) and one applies the effects.
     const bool driven = prefetch && cfg.filter.threads == 2;
+    // The local frame, from the first scan that reads (a bad one is reported when its turn comes).
+    Eigen::Vector3d origin = Eigen::Vector3d::Zero ();
+    if (cfg.origin)
+      origin = *cfg.origin;
+    else
+    {
+      Scan first;
+      std::string bytes;
+      for (std::size_t i = reader.position (); i < reader.size (); ++i)
+        try
+        {
+          reader.read (i, first, bytes);
+          origin = localOrigin (first, cfg.world_frame);
+          break;
+        }
+        catch (const InputError &)
+        {
+        }
+    }
+    for (int a = 0; a < 3; ++a)
+      m.origin[a] = origin[a];
+    if (!cfg.map_path.empty ())
+      writeMapOrigin (cfg.map_path, origin);
     ScanPrefetcher source (reader, cfg.world_frame, cfg.skip_bad_files, prefetch, kReadAhead, std::move (prepare),
-                           driven ? 0u : std::max (1u, cfg.filter.threads - 1));
+                           driven ? 0u : std::max (1u, cfg.filter.threads - 1), origin);
     // Everything a filtered scan changes (files, map, metrics, reports) is posted in scan order;
     // with threads it happens while the next scan is filtered, exactly as it would inline.
     detail::OrderedExecutor effects (prefetch, kEffectsAhead);

@@ -87,6 +87,7 @@ namespace arcfilter
       f["weak_reference_range_m"] = c.ratf_weak_reference_range;
     }
     j["octree_resolution"] = octree_resolution;
+    j["origin"] = {origin[0], origin[1], origin[2]};
     auto &o = j["options"];
     o = nlohmann::ordered_json::object ();
     for (const auto &kv : options)

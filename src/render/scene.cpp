@@ -2,6 +2,7 @@
 // OctoMaps (occupied leaves). No VTK here.
 #include <arcfilter/impl/file_name.hpp>
 #include <arcfilter/impl/mute_stderr.hpp>
+#include <arcfilter/map/octomap_io.h>
 #include <arcfilter/render/scene.h>
 #include <arcfilter/io/sequence_reader.h>
 
@@ -58,8 +59,9 @@ namespace arcfilter
       }
 
       void
-      loadMap (const fs::path &p, Scene &scene)
+      loadMap (const fs::path &p, Scene &scene, const Eigen::Vector3d &origin)
       {
+        const std::size_t first_voxel = scene.voxels.size ();
         std::error_code ec;
         if (!fs::exists (p, ec))
           throw InputError (p, "no such file or directory");
@@ -99,6 +101,23 @@ namespace arcfilter
           else
             throw InputError (p, "unsupported OctoMap tree type '" + tree->getTreeType () + "'");
         }
+        // The map's own frame (its .origin sidecar) moved into the scene's.
+        Eigen::Vector3d shift;
+        try
+        {
+          shift = readMapOrigin (p.string ()) - origin;
+        }
+        catch (const std::runtime_error &e)
+        {
+          throw InputError (mapOriginPath (p.string ()), e.what ());
+        }
+        if (!shift.isZero ())
+          for (std::size_t i = first_voxel; i < scene.voxels.size (); ++i)
+          {
+            scene.voxels[i].x = static_cast<float> (scene.voxels[i].x + shift.x ());
+            scene.voxels[i].y = static_cast<float> (scene.voxels[i].y + shift.y ());
+            scene.voxels[i].z = static_cast<float> (scene.voxels[i].z + shift.z ());
+          }
         ++scene.map_files;
       }
 
@@ -161,7 +180,7 @@ namespace arcfilter
         const std::string ext = lowerExtension (p);
         if (ext == ".bt" || ext == ".ot")
         {
-          loadMap (p, scene);
+          loadMap (p, scene, options.origin.value_or (Eigen::Vector3d::Zero ()));
           continue;
         }
         if (!fs::exists (p, ec))
@@ -192,10 +211,14 @@ namespace arcfilter
         ++scene.pcd_files;
         scene.has_intensity = scene.has_intensity || scan.has_intensity;
         scene.has_label = scene.has_label || scan.has_label;
+        const Eigen::Vector3d origin = options.origin.value_or (Eigen::Vector3d::Zero ());
+        const bool in_place = options.world_frame && !origin.isZero ();
+        if (in_place)  // world-frame files: the origin taken off in double, from the stored values
+          toWorldFrame (scan, true, *scan.points, origin);
         const Eigen::Isometry3d T = options.world_frame ? Eigen::Isometry3d::Identity ()
                                   : (options.poses.empty () ? scan.pose : options.poses[i]).transform ();
         const Eigen::Matrix3f R = T.linear ().cast<float> ();
-        const Eigen::Vector3f t = T.translation ().cast<float> ();
+        const Eigen::Vector3f t = in_place ? Eigen::Vector3f::Zero () : Eigen::Vector3f ((T.translation () - origin).cast<float> ());
         const std::uint64_t step = scene.subsample_step;
         for (const auto &p : scan.points->points)
         {

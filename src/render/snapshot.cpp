@@ -3,6 +3,7 @@
 #include <arcfilter/render/xvfb_guard.h>
 #include <arcfilter/impl/file_name.hpp>
 #include <arcfilter/io/sequence_reader.h>
+#include <arcfilter/map/octomap_io.h>
 
 #include <algorithm>
 #include <cctype>
@@ -929,10 +930,62 @@ namespace arcfilter
       return result;
     }
 
-    SnapshotResult
-    renderSnapshot (const std::vector<std::string> &inputs, const std::string &png_path, const SnapshotOptions &o)
+    namespace
     {
-      checkOutput (png_path, o);
+      // One frame for every panel: the first map's (so its voxels need no shift), else the one
+      // pcd_filter picks from the first scan. Unreadable inputs are left for loadScene to report.
+      SnapshotOptions
+      withOrigin (const std::vector<const std::vector<std::string> *> &panels, SnapshotOptions o)
+      {
+        if (o.origin)
+          return o;
+        for (const auto *inputs : panels)
+          for (const auto &in : *inputs)
+          {
+            const std::string ext = detail::lowerExtension (fs::path (in));
+            if (ext == ".bt" || ext == ".ot")
+            {
+              try
+              {
+                o.origin = readMapOrigin (in);
+              }
+              catch (const std::runtime_error &e)
+              {
+                throw InputError (mapOriginPath (in), e.what ());
+              }
+              return o;
+            }
+          }
+        o.origin = Eigen::Vector3d::Zero ();
+        for (const auto *inputs : panels)
+          for (const auto &in : *inputs)
+          {
+            const std::string ext = detail::lowerExtension (fs::path (in));
+            if (ext == ".bt" || ext == ".ot")
+              continue;
+            try
+            {
+              const auto files = SequenceReader::listInputs ({in});
+              Scan first;
+              SequenceReader::readFile (files.front (), first);
+              if (!o.poses.empty ())
+                first.pose = o.poses.front ();
+              o.origin = localOrigin (first, o.world_frame);
+            }
+            catch (const std::exception &)
+            {
+            }
+            return o;
+          }
+        return o;
+      }
+    }
+
+    SnapshotResult
+    renderSnapshot (const std::vector<std::string> &inputs, const std::string &png_path, const SnapshotOptions &options)
+    {
+      checkOutput (png_path, options);
+      const SnapshotOptions o = withOrigin ({&inputs}, options);
       std::vector<Scene> scenes;
       scenes.push_back (loadScene (inputs, o));
       return renderScenes (scenes, png_path, o);
@@ -940,9 +993,10 @@ namespace arcfilter
 
     SnapshotResult
     renderBeforeAfter (const std::vector<std::string> &raw_inputs, const std::vector<std::string> &filtered_inputs,
-                       const std::string &png_path, const SnapshotOptions &o)
+                       const std::string &png_path, const SnapshotOptions &options)
     {
-      checkOutput (png_path, o);
+      checkOutput (png_path, options);
+      const SnapshotOptions o = withOrigin ({&raw_inputs, &filtered_inputs}, options);
       std::vector<Scene> scenes;
       scenes.push_back (loadScene (raw_inputs, o));
       scenes.push_back (loadScene (filtered_inputs, o));

@@ -83,6 +83,9 @@ namespace arcfilter
 
       /** \brief Kept points that match no raw point of their scan (should be 0). */
       std::uint64_t unmatchedKept () const { return unmatched_; }
+      /** \brief Raw points beyond the voxel keys' reach (+-1e6 voxels from the origin): scored at
+        * point level only. */
+      std::uint64_t outsideVoxelRange () const { return outside_; }
 
     private:
       struct Cell

@@ -21,6 +21,12 @@ namespace arcfilter
   void writePcdBinary (const std::string &path, const pcl::PCLPointCloud2 &cloud,
                        const Eigen::Vector4f &origin, const Eigen::Quaternionf &orientation,
                        std::vector<char> *buffer = nullptr, const pcl::Indices *points = nullptr);
+  /** \brief writePcdBinary with a double-precision VIEWPOINT, written in the fewest digits that
+    * read back as the same doubles: a georeferenced VIEWPOINT read by SequenceReader is written
+    * back as it was. */
+  void writePcdBinary (const std::string &path, const pcl::PCLPointCloud2 &cloud,
+                       const Eigen::Vector3d &origin, const Eigen::Quaterniond &orientation,
+                       std::vector<char> *buffer = nullptr, const pcl::Indices *points = nullptr);
 
   /** \brief writePcdBinary for a typed cloud, with its sensor_origin_ / sensor_orientation_. */
   template <typename PointT> void

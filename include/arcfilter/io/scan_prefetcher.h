@@ -49,10 +49,11 @@ namespace arcfilter
         * cloud on the reading side (on several scans at once with several threads), so with
         * \a background it too overlaps the filtering of the previous scan. With \a background
         * and \a threads = 0 the reading is done by another thread of the caller's through
-        * readAhead().
+        * readAhead(). World clouds are in the local frame world - \a origin (see toWorldFrame()).
         */
       ScanPrefetcher (SequenceReader &reader, bool points_in_world, bool skip_bad, bool background,
-                      std::size_t depth = 2, Prepare prepare = Prepare (), unsigned threads = 1);
+                      std::size_t depth = 2, Prepare prepare = Prepare (), unsigned threads = 1,
+                      const Eigen::Vector3d &origin = Eigen::Vector3d::Zero ());
       ~ScanPrefetcher ();
       ScanPrefetcher (const ScanPrefetcher &) = delete;
       ScanPrefetcher &operator= (const ScanPrefetcher &) = delete;
@@ -85,6 +86,7 @@ namespace arcfilter
 
       SequenceReader &reader_;
       const bool points_in_world_, skip_bad_;
+      const Eigen::Vector3d origin_;
       const std::size_t depth_;
       const Prepare prepare_;
       std::shared_ptr<void> pools_;  // the clouds and blobs handed out, recycled (recycling_pool.h)

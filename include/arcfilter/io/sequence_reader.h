@@ -35,18 +35,35 @@ namespace arcfilter
     Pose pose;                             ///< sensor pose in the world frame
     pcl::PCLPointCloud2::Ptr blob;         ///< the file's points, every field, as stored
     pcl::PointCloud<PointXYZIL>::Ptr points; ///< one entry per blob point, in the file's frame
-    Eigen::Vector4f viewpoint_origin = Eigen::Vector4f::Zero ();  ///< the file's VIEWPOINT, as stored
-    Eigen::Quaternionf viewpoint_orientation = Eigen::Quaternionf::Identity ();
+    Eigen::Vector3d viewpoint_origin = Eigen::Vector3d::Zero ();  ///< the file's VIEWPOINT, as stored (double)
+    Eigen::Quaterniond viewpoint_orientation = Eigen::Quaterniond::Identity ();
     bool has_intensity = false;            ///< the file has an 'intensity' field
     bool has_label = false;                ///< the file has a 'label' field
     std::size_t non_finite = 0;            ///< points with a NaN/Inf coordinate (never kept)
   };
 
-  /** \brief The scan's points in the world frame through its pose (unchanged when
+  /** \brief The scan's points in the world frame through its pose (as stored when
     * \a points_in_world), with sensor_origin_ / sensor_orientation_ set to the pose. NaN stays NaN.
     * \a world may be *scan.points itself, which is then transformed in place.
+    *
+    * With an \a origin, the result is in the local frame world - origin: the subtraction is done
+    * in double precision (from the file's own values when \a points_in_world), so georeferenced
+    * coordinates keep their millimetres in the float cloud. See localOrigin().
     */
-  void toWorldFrame (const Scan &scan, bool points_in_world, pcl::PointCloud<PointXYZIL> &world);
+  void toWorldFrame (const Scan &scan, bool points_in_world, pcl::PointCloud<PointXYZIL> &world,
+                     const Eigen::Vector3d &origin = Eigen::Vector3d::Zero ());
+
+  /** \brief The local origin of a run whose first scan is \a first: where its sensor is (its first
+    * finite point when \a points_in_world, as world-frame files often carry no pose), rounded to
+    * whole kilometres.
+    *
+    * Float coordinates are exact to about 6e-5 m within 1 km of the origin and 1e-3 m within 16 km,
+    * against a sensor noise of centimetres, so a flight anywhere on Earth is filtered as it would
+    * be near (0, 0, 0). Whole kilometres keep voxel grids of any resolution that divides 1000 m
+    * aligned with the world's, give (0, 0, 0) for data already near the origin (nothing changes
+    * for it), and give the same local coordinates to a flight moved by whole kilometres.
+    */
+  Eigen::Vector3d localOrigin (const Scan &first, bool points_in_world);
 
   /** \brief Streams a PCD sequence in order, one Scan at a time (memory: one scan).
     *

@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <functional>
+#include <optional>
 #include <string>
 
 #include <arcfilter/filters/filter_factory.h>
@@ -24,6 +25,9 @@ namespace arcfilter
     std::string map_path;                ///< .bt / .ot; empty: none
     std::size_t map_every = 0;           ///< also write the map every N scans; 0: at the end only
     bool skip_bad_files = false;         ///< go on after a bad file instead of stopping
+    /// The local frame's origin (filters and map work in world - origin); unset: localOrigin() of
+    /// the first scan that reads. With a map, it is also written to map_path + ".origin".
+    std::optional<Eigen::Vector3d> origin;
     const std::atomic<bool> *stop = nullptr; ///< set from a signal handler to stop after the current scan
   };
 

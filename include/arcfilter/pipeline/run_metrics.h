@@ -37,6 +37,8 @@ namespace arcfilter
     StageTimer timer;
     FilterConfig filter;
     double octree_resolution = 1.0;
+    /// The local frame's origin in the world frame: the map holds world - origin (see localOrigin()).
+    double origin[3] = {0.0, 0.0, 0.0};
 
     /** \brief The metrics as a JSON document. */
     std::string toJson () const;

@@ -2,6 +2,7 @@
 
 #include <cstddef>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,9 @@ namespace arcfilter
       bool world_frame = false;          ///< points are in the world frame: ignore the VIEWPOINT
       std::vector<Pose> poses;           ///< per-file poses overriding VIEWPOINT (empty: none);
                                          ///< must have one pose per PCD file of every panel
+      /// The frame drawn is world - origin, so georeferenced scenes keep float precision. Unset:
+      /// the first map's origin (its ".origin" sidecar), else localOrigin() of the first scan.
+      std::optional<Eigen::Vector3d> origin;
       std::size_t max_points = 5000000;  ///< per panel; above this a deterministic, coordinate-
                                          ///< hashed subsample is drawn (the same points in both
                                          ///< panels); counts in the legend stay exact
