@@ -580,6 +580,29 @@ TEST (PcdFilter, GeoreferencedFlightIsFilteredAsNearTheOrigin)
   }
 }
 
+TEST (PcdEvaluate, WarnsWhenTheResolutionDoesNotSuitTheData)
+{
+  Fixture fx;
+  writeSequence (fx.dir / "in", 3);
+  ASSERT_EQ (fx.run ((fx.dir / "in").string () + " -q --output-dir " + (fx.dir / "out").string ()).rc, 0);
+  auto eval = [&] (const std::string &resolution) {
+    return fx.runExe (PCD_EVALUATE_EXE, "--raw " + (fx.dir / "in").string () + " --filtered " + (fx.dir / "out").string () +
+                                            " --resolution " + resolution);
+  };
+  auto r = eval ("1");
+  EXPECT_EQ (r.rc, 0) << r.err;
+  EXPECT_EQ (r.err, "");
+  r = eval ("500");
+  EXPECT_EQ (r.rc, 0) << r.err;
+  EXPECT_NE (r.err.find ("warning: --resolution 500 m: only"), std::string::npos) << r.err;
+  EXPECT_NE (r.err.find ("coarser than the scene"), std::string::npos) << r.err;
+  r = eval ("0.0001");
+  EXPECT_NE (r.err.find ("about one per point"), std::string::npos) << r.err;
+  r = eval ("1e-6");
+  EXPECT_NE (r.err.find ("beyond the voxel keys' reach"), std::string::npos) << r.err;
+  EXPECT_EQ (countLines (r.err), 1u) << r.err;
+}
+
 TEST (PcdFilter, MetricsSayHowTheRunEndedAndWhatItRanWith)
 {
   Fixture fx;
