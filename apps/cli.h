@@ -134,11 +134,12 @@ namespace arcfilter_apps
     * not, refuses NaN and Inf: a NaN radius or threshold compares false with everything and
     * would silently switch a rule off. */
   inline int
-  parse (CLI::App &app, int argc, char **argv)
+  parse (CLI::App &app, const std::vector<std::string> &args)
   {
     try
     {
-      app.parse (argc, argv);
+      std::vector<std::string> reversed (args.rbegin (), args.rend ());  // CLI11 takes them last first
+      app.parse (reversed);
     }
     catch (const CLI::Success &e)  // --help, --version
     {
@@ -176,6 +177,13 @@ namespace arcfilter_apps
       }
     }
     return -1;
+  }
+
+  /** parse() of the command line. */
+  inline int
+  parse (CLI::App &app, int argc, char **argv)
+  {
+    return parse (app, std::vector<std::string> (argv + (argc > 0 ? 1 : 0), argv + argc));
   }
 }
 

@@ -15,11 +15,13 @@
 #include <filesystem>
 #include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <spawn.h>
 #include <sys/wait.h>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "cli.h"
 #include <pcl/console/print.h>
@@ -33,6 +35,128 @@ extern char **environ;
 namespace
 {
   std::atomic<bool> g_stop{false};
+
+  // The filters each filter-specific option acts on; the others act on every filter.
+  const std::vector<std::pair<std::string, std::vector<std::string>>> &
+  optionFilters ()
+  {
+    static const std::vector<std::pair<std::string, std::vector<std::string>>> table = {
+      {"--radius", {"tprf", "ror", "lior"}},
+      {"--k", {"tprf", "ror", "lior"}},
+      {"--beta", {"tprf"}},
+      {"--p-floor", {"tprf"}},
+      {"--batch", {"tprf"}},
+      {"--intensity-threshold", {"lior"}},
+      {"--lior-range-threshold", {"lior"}},
+      {"--azimuth-resolution", {"ratf", "dror"}},
+      {"--ring-spacing", {"ratf"}},
+      {"--ratf-without", {"ratf"}},
+      {"--ratf-with", {"ratf"}},
+      {"--ratf-k", {"ratf"}},
+      {"--ratf-weak-intensity", {"ratf"}},
+      {"--ratf-weak-k", {"ratf"}},
+      {"--ratf-weak-reference-range", {"ratf"}},
+      {"--ratf-reach", {"ratf"}},
+      {"--ratf-tau-persist", {"ratf"}},
+    };
+    return table;
+  }
+
+  bool
+  actsOn (const std::string &option, const std::string &filter)
+  {
+    for (const auto &[name, filters] : optionFilters ())
+      if (name == option)
+        return std::find (filters.begin (), filters.end (), filter) != filters.end ();
+    return true;
+  }
+
+  // What --config leaves out: where a run writes and how it looks, not what it computes.
+  bool
+  outputOption (const std::string &name)
+  {
+    for (const char *o : {"--config", "--output-dir", "--overwrite", "--map", "--map-every", "--metrics", "--timing-csv",
+                          "--snapshot", "--quiet"})
+      if (name == o)
+        return true;
+    return false;
+  }
+
+  /** The arguments that rerun the run \a path's metrics describe: its inputs, unless the command
+    * line has some, and each option that shapes the result whose value differs from this
+    * build's default, unless the command line gives it. Throws one line on a file that is not
+    * pcd_filter metrics. */
+  std::vector<std::string>
+  configArguments (const std::string &path, const CLI::App &app, bool have_inputs, const std::string &cli_filter,
+                   std::string &note)
+  {
+    std::ifstream in (path, std::ios::binary);
+    if (!in)
+      throw std::runtime_error ("--config " + path + ": cannot open: " + std::strerror (errno));
+    nlohmann::json j;
+    try
+    {
+      in >> j;
+    }
+    catch (const std::exception &)
+    {
+      throw std::runtime_error ("--config " + path + ": not JSON (a --metrics file of pcd_filter is expected)");
+    }
+    if (!j.is_object () || !j.contains ("options") || !j["options"].is_object () || !j.contains ("tool") ||
+        !j["tool"].is_object () || j["tool"].value ("name", "") != "pcd_filter")
+      throw std::runtime_error ("--config " + path + ": not the --metrics file of a pcd_filter run");
+    const auto &options = j["options"];
+    std::string filter = cli_filter;
+    if (filter.empty ())
+      filter = options.contains ("--filter") && options["--filter"].is_string () ? options["--filter"].get<std::string> () : "ratf";
+    std::vector<std::string> args;
+    for (const auto &[name, value] : options.items ())
+    {
+      const CLI::Option *o = nullptr;
+      try
+      {
+        o = app.get_option (name);
+      }
+      catch (const CLI::OptionNotFound &)
+      {
+        throw std::runtime_error ("--config " + path + ": option " + name + " is unknown to this pcd_filter");
+      }
+      if (outputOption (name) || o->count () > 0 || !actsOn (name, filter))
+        continue;
+      if (value.is_boolean ())
+      {
+        if (value.get<bool> ())
+          args.push_back (name);
+      }
+      else if (value.is_array ())
+      {
+        for (const auto &v : value)  // "--name=v" each: a bare value list would swallow what follows
+          args.push_back (name + "=" + (v.is_string () ? v.get<std::string> () : v.dump ()));
+      }
+      else if (value.is_string ())
+      {
+        const std::string v = value.get<std::string> ();
+        if (v != o->get_default_str ())  // the default gives the same; and "-1" for auto is no valid input
+          args.push_back (name + "=" + v);
+      }
+      else
+        throw std::runtime_error ("--config " + path + ": option " + name + " has a value of the wrong kind");
+    }
+    if (!have_inputs)
+    {
+      if (!j.contains ("inputs") || !j["inputs"].is_object () || !j["inputs"].contains ("files") ||
+          !j["inputs"]["files"].is_array () || j["inputs"]["files"].empty ())
+        throw std::runtime_error ("--config " + path + ": lists no input files");
+      args.push_back ("--");
+      for (const auto &f : j["inputs"]["files"])
+        args.push_back (f.get<std::string> ());
+    }
+    const std::string version = j["tool"].value ("version", ""), git = j["tool"].value ("git", "");
+    if (version != ARCFILTER_VERSION || git != ARCFILTER_GIT)
+      note = "--config " + path + " was written by arcfilter " + version + " (" + git + "), this is " + ARCFILTER_VERSION +
+             " (" + ARCFILTER_GIT + "): the options are the same, the results may differ";
+    return args;
+  }
   volatile std::sig_atomic_t g_signal = 0;
 
   void
@@ -106,8 +230,11 @@ main (int argc, char **argv)
   app.option_defaults ()->always_capture_default ();  // --help and the metrics show every default
   app.set_version_flag ("--version", std::string ("pcd_filter (arcfilter) ") + ARCFILTER_VERSION);
   app.add_option ("inputs", inputs,
-                  "PCD directory (natural sort order), PCD files, or a list file (@FILE, .txt, .lst)")
-    ->required ();
+                  "PCD directory (natural sort order), PCD files, or a list file (@FILE, .txt, .lst)");
+  std::string config_path;
+  app.add_option ("--config", config_path,
+                  "Rerun the run a --metrics file describes: its inputs and every option that shapes the result; "
+                  "outputs are named anew, and what this command line gives overrides it");
   auto &f = cfg.filter;
   app.add_option ("--filter", f.type, "Filter: ratf (range-aware temporal, see range_aware_temporal_filter.h), tprf (the paper's), lior, ror, dror (Charron 2018), dsor (Kurup 2021), none")
     ->check (CLI::IsMember ({"ratf", "tprf", "lior", "ror", "dror", "dsor", "none"}))->capture_default_str ();
@@ -164,6 +291,37 @@ main (int argc, char **argv)
   app.add_option ("--threads", threads, "Threads: with 2, one filters and the other reads scans ahead, writes each scan's outputs and map update in order and prepares ratf's per-scan structures; with more, N - 1 read, one writes and N - 1 run the TPRF/ROR searches; results do not depend on it")->check (CLI::Range (1, 256))->capture_default_str ();
   app.add_flag ("-q,--quiet", quiet, "No progress bar and no summary");
   ARCFILTER_PARSE (app, argc, argv);
+  std::string config_note;
+  if (!config_path.empty ())
+  {
+    std::vector<std::string> args;
+    try
+    {
+      args = configArguments (config_path, app, !inputs.empty (), app.count ("--filter") ? f.type : "", config_note);
+    }
+    catch (const std::exception &e)
+    {
+      return arcfilter_apps::usageError (app, e.what ());
+    }
+    // The config's arguments first: a "--" among the command line's must stay last.
+    std::vector<std::string> all (args.begin (), std::find (args.begin (), args.end (), std::string ("--")));
+    all.insert (all.end (), argv + 1, argv + argc);
+    const auto dashes = std::find (args.begin (), args.end (), std::string ("--"));
+    if (dashes != args.end ())
+    {
+      if (std::find (argv + 1, argv + argc, std::string ("--")) == argv + argc)
+        all.push_back ("--");
+      all.insert (all.end (), dashes + 1, args.end ());
+    }
+    app.clear ();
+    const int rc = arcfilter_apps::parse (app, all);
+    if (rc >= 0)
+      return rc;
+  }
+  if (inputs.empty ())
+    return arcfilter_apps::usageError (app, "inputs is required");
+  if (!config_note.empty ())
+    std::fprintf (stderr, "pcd_filter: warning: %s\n", arcfilter_apps::printable (config_note).c_str ());
   f.ratf_voxel = cfg.octree_resolution;  // ratf confirms voxels of the map's grid
   if (overwrite && cfg.output_dir.empty ())
     return arcfilter_apps::usageError (app, "--overwrite does nothing without --output-dir");
@@ -172,26 +330,7 @@ main (int argc, char **argv)
   {
     // Every option acts on the chosen filter or is refused: a --radius that ratf never reads would
     // let a user believe they tuned it.
-    const std::vector<std::pair<std::string, std::vector<std::string>>> acts_on = {
-      {"--radius", {"tprf", "ror", "lior"}},
-      {"--k", {"tprf", "ror", "lior"}},
-      {"--beta", {"tprf"}},
-      {"--p-floor", {"tprf"}},
-      {"--batch", {"tprf"}},
-      {"--intensity-threshold", {"lior"}},
-      {"--lior-range-threshold", {"lior"}},
-      {"--azimuth-resolution", {"ratf", "dror"}},
-      {"--ring-spacing", {"ratf"}},
-      {"--ratf-without", {"ratf"}},
-      {"--ratf-with", {"ratf"}},
-      {"--ratf-k", {"ratf"}},
-      {"--ratf-weak-intensity", {"ratf"}},
-      {"--ratf-weak-k", {"ratf"}},
-      {"--ratf-weak-reference-range", {"ratf"}},
-      {"--ratf-reach", {"ratf"}},
-      {"--ratf-tau-persist", {"ratf"}},
-    };
-    for (const auto &[option, filters] : acts_on)
+    for (const auto &[option, filters] : optionFilters ())
       if (app.count (option) > 0 && std::find (filters.begin (), filters.end (), f.type) == filters.end ())
       {
         std::string list;
@@ -236,7 +375,7 @@ main (int argc, char **argv)
   // The metrics say how the run ended, what it ran with (every option, defaults included) and
   // what it read, so that a failed run never reads as a shorter successful one. They are written
   // for every run that passed the output check, whatever ends it.
-  std::vector<std::pair<std::string, std::string>> run_options;
+  std::vector<arcfilter::RunMetrics::Option> run_options;
   std::vector<std::string> run_inputs;
   bool started = false, failure_recorded = false;
   std::unique_ptr<arcfilter::OutputFolder> folder;  // locked from the output check to the end
@@ -289,6 +428,8 @@ main (int argc, char **argv)
         guard.addInputArgument (in);
       if (!poses_file.empty ())
         guard.addInput (poses_file);
+      if (!config_path.empty ())
+        guard.addInput (config_path);
       if (!cfg.output_dir.empty ())
         guard.addOutputDir (cfg.output_dir, "--output-dir", reader.files ());
       if (!cfg.map_path.empty ())
@@ -310,13 +451,27 @@ main (int argc, char **argv)
       const std::string name = o->get_name ();
       if (name.rfind ("--", 0) != 0 || name == "--help" || name == "--version")
         continue;
-      std::string value;
-      if (o->count () > 0)
-        for (const auto &r : o->results ())
-          value += (value.empty () ? "" : " ") + r;
+      arcfilter::RunMetrics::Option opt;
+      opt.name = name;
+      if (o->get_expected_max () == 0)
+      {
+        opt.kind = arcfilter::RunMetrics::Option::Kind::Flag;
+        opt.set = o->count () > 0 &&
+                  (o->results ().empty () || (o->results ().back () != "false" && o->results ().back () != "0"));
+      }
       else
-        value = o->get_default_str ();
-      run_options.emplace_back (name, value);
+      {
+        if (o->get_expected_max () > 1)
+          opt.kind = arcfilter::RunMetrics::Option::Kind::List;
+        if (o->count () > 0)
+          opt.values = o->results ();
+        else if (opt.kind == arcfilter::RunMetrics::Option::Kind::Value)
+          opt.values = {o->get_default_str ()};
+        // A pose file named relative to where the run started is named absolute, for --config.
+        if (name == "--poses" && !opt.values.empty () && !opt.values.front ().empty ())
+          opt.values = {std::filesystem::absolute (opt.values.front ()).string ()};
+      }
+      run_options.push_back (std::move (opt));
     }
     for (const auto &f : reader.files ())
       run_inputs.push_back (std::filesystem::absolute (f).string ());

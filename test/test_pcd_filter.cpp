@@ -603,6 +603,71 @@ TEST (PcdEvaluate, WarnsWhenTheResolutionDoesNotSuitTheData)
   EXPECT_EQ (countLines (r.err), 1u) << r.err;
 }
 
+TEST (PcdFilter, ConfigRerunsARunFromItsMetrics)
+{
+  Fixture fx;
+  writeSequence (fx.dir / "in", 8);
+  // A run with options away from the defaults, a flag and a list among them.
+  std::ofstream poses (fx.dir / "poses.txt");
+  int stamp = 0;
+  for (const auto &f : arcfilter::SequenceReader::listInputs ({(fx.dir / "in").string ()}))
+  {
+    arcfilter::Scan scan;
+    arcfilter::SequenceReader::readFile (f, scan);
+    const auto &t = scan.pose.t;
+    const auto &q = scan.pose.q;
+    poses << 0.1 * stamp++ << ' ' << t.x () + 0.25 << ' ' << t.y () << ' ' << t.z () << ' ' << q.x () << ' ' << q.y () << ' '
+          << q.z () << ' ' << q.w () << '\n';
+  }
+  poses.close ();
+  auto r = fx.run ((fx.dir / "in").string () + " -q --ratf-without support reach --ring-spacing 1.5 --raycast --poses " +
+                   (fx.dir / "poses.txt").string () + " --octree-resolution 0.5 --output-dir " +
+                   (fx.dir / "a").string () + " --map " + (fx.dir / "a.bt").string () + " --metrics " + (fx.dir / "a.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  const auto a = loadJson (fx.dir / "a.json");
+  EXPECT_EQ (a["options"]["--ratf-without"], (nlohmann::json{"support", "reach"}));
+  EXPECT_EQ (a["options"]["--raycast"], true);
+  EXPECT_EQ (a["options"]["--poses"], (fx.dir / "poses.txt").string ());
+
+  // From another folder, with only the outputs named: the same outputs, byte for byte.
+  r = fx.runExe ("cd / && " PCD_FILTER_EXE, "-q --config " + (fx.dir / "a.json").string () + " --output-dir " +
+                                               (fx.dir / "b").string () + " --map " + (fx.dir / "b.bt").string () +
+                                               " --metrics " + (fx.dir / "b.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_EQ (r.err, "") << "same build: no warning";
+  for (const auto &e : fs::directory_iterator (fx.dir / "a"))
+    EXPECT_EQ (slurp (e.path ()), slurp (fx.dir / "b" / e.path ().filename ())) << e.path ();
+  EXPECT_EQ (slurp (fx.dir / "a.bt"), slurp (fx.dir / "b.bt"));
+  const auto b = loadJson (fx.dir / "b.json");
+  EXPECT_EQ (b["filter"], a["filter"]);
+  EXPECT_EQ (b["inputs"], a["inputs"]);
+  EXPECT_EQ (b["points_kept"], a["points_kept"]);
+
+  // What the command line gives wins; options of another filter are left out, not refused.
+  r = fx.run ("-q --config " + (fx.dir / "a.json").string () + " --filter tprf --radius 0.9 --metrics " +
+              (fx.dir / "c.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  const auto c = loadJson (fx.dir / "c.json");
+  EXPECT_EQ (c["filter"]["type"], "tprf");
+  EXPECT_EQ (c["filter"]["radius"].get<double> (), 0.9);
+  EXPECT_EQ (c["options"]["--raycast"], true);
+  EXPECT_EQ (c["octree_resolution"].get<double> (), 0.5);
+
+  // Files that are no pcd_filter metrics: one line, usage exit.
+  std::ofstream (fx.dir / "other.json") << "{\"tool\": {\"name\": \"pcd_evaluate\"}, \"options\": {}}";
+  for (const std::string bad : {"poses.txt", "other.json", "missing.json"})
+  {
+    r = fx.run ("-q --config " + (fx.dir / bad).string ());
+    EXPECT_EQ (r.rc, 2) << bad;
+    EXPECT_EQ (countLines (r.err), 1u) << r.err;
+    EXPECT_NE (r.err.find ("pcd_filter: error: --config "), std::string::npos) << r.err;
+  }
+  // The metrics may not overwrite the config they rerun.
+  r = fx.run ("-q --config " + (fx.dir / "a.json").string () + " --metrics " + (fx.dir / "a.json").string ());
+  EXPECT_EQ (r.rc, 1);
+  EXPECT_NE (r.err.find ("is the input"), std::string::npos) << r.err;
+}
+
 TEST (PcdFilter, MetricsSayHowTheRunEndedAndWhatItRanWith)
 {
   Fixture fx;
@@ -624,7 +689,7 @@ TEST (PcdFilter, MetricsSayHowTheRunEndedAndWhatItRanWith)
   // Every option, the defaults included.
   EXPECT_EQ (m["options"]["--ring-spacing"], "1.5");
   EXPECT_EQ (m["options"]["--octree-resolution"], "1");
-  EXPECT_EQ (m["options"]["--raycast"], "");
+  EXPECT_EQ (m["options"]["--raycast"], false);
 
   r = fx.run ((fx.dir / "in").string () + " -q --filter tprf --radius 0.8 --metrics " + (fx.dir / "tprf.json").string ());
   ASSERT_EQ (r.rc, 0) << r.err;

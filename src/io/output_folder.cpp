@@ -178,7 +178,13 @@ namespace arcfilter
   OutputFolder::~OutputFolder ()
   {
     if (lock_fd_ >= 0)
+    {
+      // The pid is only for a concurrent run's message: two runs' folders are the same files.
+      if (::ftruncate (lock_fd_, 0) != 0)
+      {
+      }
       ::close (lock_fd_);
+    }
   }
 
   void

@@ -90,8 +90,13 @@ namespace arcfilter
     j["origin"] = {origin[0], origin[1], origin[2]};
     auto &o = j["options"];
     o = nlohmann::ordered_json::object ();
-    for (const auto &kv : options)
-      o[kv.first] = kv.second;
+    for (const auto &opt : options)
+      switch (opt.kind)
+      {
+        case Option::Kind::Flag: o[opt.name] = opt.set; break;
+        case Option::Kind::List: o[opt.name] = opt.values; break;
+        default: o[opt.name] = opt.values.empty () ? std::string () : opt.values.front ();
+      }
     j["inputs"] = {{"count", inputs.size ()}, {"files", inputs}};
     auto &t = j["timing_ms"];
     for (std::size_t i = 0; i < static_cast<std::size_t> (Stage::Count); ++i)

@@ -17,8 +17,17 @@ namespace arcfilter
     std::string status = "ok";           ///< ok, interrupted or failed
     std::string error;                   ///< with status failed: the error's one line
     std::string tool;                    ///< the program, e.g. "pcd_filter"
-    /// Every option of the tool as the run had it, defaults included ("--radius", "1.5").
-    std::vector<std::pair<std::string, std::string>> options;
+    /** \brief One option of the tool as the run had it. */
+    struct Option
+    {
+      std::string name;                 ///< "--radius"
+      std::vector<std::string> values;  ///< as given, or the default; empty for a flag
+      enum class Kind { Value, List, Flag } kind = Kind::Value;
+      bool set = false;                 ///< a flag: given
+    };
+    /// Every option of the tool as the run had it, defaults included: in JSON a value is a
+    /// string, a list an array, a flag true or false.
+    std::vector<Option> options;
     std::vector<std::string> inputs;     ///< the scans, in the order read
     std::uint64_t scans = 0;             ///< scans processed
     std::uint64_t scans_skipped = 0;     ///< bad files skipped (on-error skip)
