@@ -11,6 +11,7 @@
 #include <unistd.h>
 #include <cerrno>
 #include <cstring>
+#include <map>
 #include <memory>
 #include <filesystem>
 #include <csignal>
@@ -376,6 +377,7 @@ main (int argc, char **argv)
   // what it read, so that a failed run never reads as a shorter successful one. They are written
   // for every run that passed the output check, whatever ends it.
   std::vector<arcfilter::RunMetrics::Option> run_options;
+  std::vector<arcfilter::Pose> all_poses;  // --poses, for a --snapshot of the scans not skipped
   std::vector<std::string> run_inputs;
   bool started = false, failure_recorded = false;
   std::unique_ptr<arcfilter::OutputFolder> folder;  // locked from the output check to the end
@@ -484,6 +486,7 @@ main (int argc, char **argv)
       if (poses.size () != reader.size ())
         throw std::runtime_error (poses_file + ": " + std::to_string (poses.size ()) + " poses for " +
                                   std::to_string (reader.size ()) + " scans");
+      all_poses = poses;
       reader.setPoses (std::move (poses));
     }
     if (!cfg.output_dir.empty ())
@@ -574,45 +577,69 @@ main (int argc, char **argv)
                                 (metrics.scans_skipped == 1 ? " file" : " files") + "): nothing was filtered");
     record (metrics.interrupted ? "interrupted" : "ok", "");
 #ifdef ARCFILTER_HAS_SNAPSHOT
-    if (!snapshot_path.empty () && !metrics.interrupted && metrics.scans_skipped > 0 && !poses_file.empty ())
-      std::fprintf (stderr, "%s: warning: --snapshot: not drawn: %llu scans were skipped, so --poses no longer pairs "
-                    "one pose with each scan\n", me, static_cast<unsigned long long> (metrics.scans_skipped));
-    else if (!snapshot_path.empty () && !metrics.interrupted)
+    if (!snapshot_path.empty () && !metrics.interrupted)
     {
+      // With --skip-bad the before panel draws the scans filtered, not the files skipped: a list
+      // of them (absolute: a list's relative paths are the list's) and, with --poses, their poses.
+      struct TempFile
+      {
+        std::string path;
+        ~TempFile () { if (!path.empty ()) ::unlink (path.c_str ()); }
+        void
+        write (const std::string &text, const char *what)
+        {
+          char name[] = "/tmp/arcfilter-snapshot-XXXXXX";
+          const int fd = ::mkstemp (name);
+          if (fd < 0)
+            throw std::runtime_error (std::string ("--snapshot: cannot create a ") + what + " in /tmp: " + std::strerror (errno));
+          path = name;
+          const bool ok = ::write (fd, text.data (), text.size ()) == static_cast<ssize_t> (text.size ());
+          ::close (fd);
+          if (!ok)
+            throw std::runtime_error (std::string ("--snapshot: cannot write the ") + what + " to " + path);
+        }
+      } list, pose_list;
+      if (metrics.scans_skipped > 0)
+      {
+        std::map<std::string, std::size_t> position;
+        for (std::size_t i = 0; i < reader.files ().size (); ++i)
+          position[reader.files ()[i].string ()] = i;
+        std::string text, pose_text;
+        char line[512];
+        for (const auto &f : filtered_files)
+        {
+          text += std::filesystem::absolute (f).string () + "\n";
+          if (all_poses.empty ())
+            continue;
+          const std::size_t i = position.at (f);
+          const auto &p = all_poses[i];
+          std::snprintf (line, sizeof line, "%zu %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", i, p.t.x (), p.t.y (),
+                         p.t.z (), p.q.x (), p.q.y (), p.q.z (), p.q.w ());
+          pose_text += line;
+        }
+        list.write (text, "list file");
+        if (!all_poses.empty ())
+          pose_list.write (pose_text, "pose file");
+      }
       // "--opt=value" and "--" keep values and inputs that start with '-' from being read as options.
       std::vector<std::string> args{"-q", "--frame=" + frame, "--before-label=raw",
                                     "--after-label=filtered (" + cfg.filter.type + ")",
                                     "--title=pcd_filter --filter " + cfg.filter.type,
                                     "--output=" + snapshot_path,
                                     "--after=" + (cfg.output_dir.empty () ? cfg.map_path : cfg.output_dir)};
-      if (!poses_file.empty ())
+      if (!pose_list.path.empty ())
+      {
+        args.push_back ("--poses=" + pose_list.path);
+        args.push_back ("--poses-format=tum");
+      }
+      else if (!poses_file.empty ())
       {
         args.push_back ("--poses=" + poses_file);
         args.push_back ("--poses-format=" + poses_format);
       }
       args.push_back ("--");
-      // The before panel draws the scans filtered: with --skip-bad, not the files skipped.
-      struct ListFile
-      {
-        std::string path;
-        ~ListFile () { if (!path.empty ()) ::unlink (path.c_str ()); }
-      } list;
-      if (metrics.scans_skipped > 0)
-      {
-        char name[] = "/tmp/arcfilter-snapshot-XXXXXX";
-        const int fd = ::mkstemp (name);
-        if (fd < 0)
-          throw std::runtime_error (std::string ("--snapshot: cannot create a list file in /tmp: ") + std::strerror (errno));
-        list.path = name;
-        std::string text;
-        for (const auto &f : filtered_files)  // absolute: a list's relative paths are the list's
-          text += std::filesystem::absolute (f).string () + "\n";
-        const bool ok = ::write (fd, text.data (), text.size ()) == static_cast<ssize_t> (text.size ());
-        ::close (fd);
-        if (!ok)
-          throw std::runtime_error ("--snapshot: cannot write the list of scans to " + list.path);
+      if (!list.path.empty ())
         args.push_back ("@" + list.path);
-      }
       else
         args.insert (args.end (), inputs.begin (), inputs.end ());
       runTool (snapshot_exe, args);
@@ -659,7 +686,7 @@ main (int argc, char **argv)
     }
     if (!metrics_path.empty ())
       std::printf ("metrics: %s\n", metrics_path.c_str ());
-    if (!snapshot_path.empty () && !metrics.interrupted && !(metrics.scans_skipped > 0 && !poses_file.empty ()))
+    if (!snapshot_path.empty () && !metrics.interrupted)
       std::printf ("snapshot: %s\n", snapshot_path.c_str ());
   }
   return rc;

@@ -222,6 +222,11 @@ def main():
                         res[k] = filter_and_score(a.build, d, a.work, f)
                         sys.stderr.write('%s voxel F1 %.1f (%.0fs)\n' % (k, res[k]['voxel']['f1'], time.time() - t))
                         save()
+    # The real sets live in ../shared, beside a clone of the project: without it they are skipped.
+    for name, folder in (('kitti', 'kitti00'), ('wads', 'wads36')):
+        if name in a.sets and not os.path.isdir(os.path.join(a.shared, folder)):
+            sys.stderr.write('accuracy.py: skipping %s: %s is absent\n' % (name, os.path.join(a.shared, folder)))
+            a.sets = [x for x in a.sets if x != name]
     if 'kitti' in a.sets:
         raw = os.path.join(a.work, 'kitti-inj')
         if not os.path.isdir(raw):

@@ -360,6 +360,13 @@ namespace
                   }, 1, "list.json (--metrics) is the input", [] (const Fixture &fx) {
                     EXPECT_EQ (readAll (fx.dir / "list.json"), (fx.dir / "in" / "0.pcd").string () + "\n");
                   }});
+    v.push_back ({"list_file_nul_byte", [=] (const Fixture &fx) {
+                    goodScan (fx);
+                    writeAll (fx.dir / "scans.txt", (fx.dir / "in" / "0.pcd").string () + "\n" + std::string ("x\0y\n", 4));
+                    return (fx.dir / "scans.txt").string () + " --metrics " + (fx.dir / "m.json").string ();
+                  }, 1, "scans.txt: line 2 holds a NUL byte", [] (const Fixture &fx) {
+                    EXPECT_FALSE (fs::exists (fx.dir / "m.json"));
+                  }});
     v.push_back ({"two_outputs_one_file", [=] (const Fixture &fx) {
                     goodScan (fx);
                     return in (fx) + " --output-dir " + (fx.dir / "out").string () + " --map " +

@@ -615,7 +615,26 @@ TEST_F (SnapshotTest, PcdFilterSkipBadSnapshotDrawsTheScansFiltered)
                               " --snapshot " + p ("skip out/ba.png"));
   EXPECT_EQ (r.rc, 0) << r.err;
   EXPECT_NE (r.err.find ("scan1b.pcd"), std::string::npos) << "the skipped file is named: " << r.err;
-  EXPECT_EQ (readPng (dir_ / "skip out" / "ba.png").w, 1600) << r.err;
+  const Image without_poses = readPng (dir_ / "skip out" / "ba.png");
+  EXPECT_EQ (without_poses.w, 1600) << r.err;
+
+  // With --poses, the scans drawn keep their own poses: here the VIEWPOINTs, so the same picture.
+  // (KITTI rows: r11 r12 r13 tx r21 r22 r23 ty r31 r32 r33 tz)
+  std::ofstream kitti (dir_ / "with bad poses.txt");
+  for (const char *name : {"scan0.pcd", "scan1.pcd", "scan1b.pcd", "scan2.pcd"})
+  {
+    arcfilter::Scan scan;
+    if (std::string (name) != "scan1b.pcd")
+      arcfilter::SequenceReader::readFile (dir_ / "raw" / name, scan);
+    const auto &t = scan.pose.t;
+    kitti << "1 0 0 " << t.x () << " 0 1 0 " << t.y () << " 0 0 1 " << t.z () << "\n";
+  }
+  kitti.close ();
+  const RunResult rp = filter (p ("with bad") + " --filter none --skip-bad -q --overwrite --output-dir " + p ("skip out") +
+                               " --poses " + p ("with bad poses.txt") + " --snapshot " + p ("skip out/ba.png"));
+  EXPECT_EQ (rp.rc, 0) << rp.err;
+  EXPECT_EQ (rp.err.find ("not drawn"), std::string::npos) << rp.err;
+  EXPECT_TRUE (readPng (dir_ / "skip out" / "ba.png").rgb == without_poses.rgb);
 }
 
 TEST_F (SnapshotTest, PcdFilterSnapshotWithoutPcdSnapshotFailsBeforeFiltering)

@@ -162,7 +162,16 @@ namespace arcfilter
       if (!f)
         throw InputError (list, "cannot open list file");
       const std::string text ((std::istreambuf_iterator<char> (f)), std::istreambuf_iterator<char> ());
-      auto files = SequenceReader::parseList (text, list.parent_path ());
+      std::vector<fs::path> files;
+      try
+      {
+        files = SequenceReader::parseList (text, list.parent_path ());
+      }
+      catch (const InputError &e)  // parseList knows the folder, not the list
+      {
+        const std::string what = e.what (), prefix = e.file ().string () + ": ";
+        throw InputError (list, what.rfind (prefix, 0) == 0 ? what.substr (prefix.size ()) : what);
+      }
       if (files.empty ())
         throw InputError (list, "list file names no files");
       for (const auto &p : files)
@@ -177,15 +186,17 @@ namespace arcfilter
     std::vector<fs::path> files;
     // A UTF-8 byte order mark (editors on Windows write one) is not part of the first path.
     std::size_t pos = text.compare (0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;
+    std::size_t number = 0;
     while (pos < text.size ())
     {
+      ++number;
       std::size_t eol = text.find ('\n', pos);
       if (eol == std::string::npos)
         eol = text.size ();
       std::string line = text.substr (pos, eol - pos);
       pos = eol + 1;
       if (line.find ('\0') != std::string::npos)
-        throw InputError (base, "a list file line holds a NUL byte");
+        throw InputError (base, "line " + std::to_string (number) + " holds a NUL byte");
       const auto a = line.find_first_not_of (" \t\r");
       if (a == std::string::npos || line[a] == '#')
         continue;
