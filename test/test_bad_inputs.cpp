@@ -360,6 +360,16 @@ namespace
                   }, 1, "list.json (--metrics) is the input", [] (const Fixture &fx) {
                     EXPECT_EQ (readAll (fx.dir / "list.json"), (fx.dir / "in" / "0.pcd").string () + "\n");
                   }});
+    v.push_back ({"world_frame_pose_far", [=] (const Fixture &fx) {
+                    // Georeferenced world-frame points with a zero VIEWPOINT: ranges would be wrong.
+                    fs::create_directories (fx.dir / "in");
+                    writeAll (fx.dir / "in" / "0.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\n"
+                              "WIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n"
+                              "512370.123 5412340.456 99.5\n512380.001 5412350.002 98.25\n");
+                    return in (fx) + " --frame world --output-dir " + (fx.dir / "out").string ();
+                  }, 0, "0.pcd: its sensor pose is 5437 km from its points (--frame world)", [] (const Fixture &fx) {
+                    EXPECT_TRUE (fs::exists (fx.dir / "out" / "0.pcd"));
+                  }});
     v.push_back ({"list_file_nul_byte", [=] (const Fixture &fx) {
                     goodScan (fx);
                     writeAll (fx.dir / "scans.txt", (fx.dir / "in" / "0.pcd").string () + "\n" + std::string ("x\0y\n", 4));

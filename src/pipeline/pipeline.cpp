@@ -181,6 +181,26 @@ namespace arcfilter
         {
           reader.read (i, first, bytes);
           origin = localOrigin (first, cfg.world_frame);
+          // No LiDAR reaches 5 km: a pose that far from its own points (a zero VIEWPOINT on
+          // georeferenced points) would make every range, and every range-aware rule, wrong.
+          if (cfg.world_frame && warn)
+          {
+            pcl::PointCloud<PointXYZIL> local;
+            toWorldFrame (first, true, local, origin);
+            for (const auto &p : local)
+              if (std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z))
+              {
+                const double d = (p.getVector3fMap () - local.sensor_origin_.head<3> ()).cast<double> ().norm ();
+                if (d > 5000.0)
+                {
+                  char km[32];
+                  std::snprintf (km, sizeof km, "%.0f", d / 1000.0);
+                  warn (first.path.string () + ": its sensor pose is " + km + " km from its points (--frame world): ranges "
+                        "are measured from the pose, so give the sensor's poses (VIEWPOINT or --poses)");
+                }
+                break;
+              }
+          }
           break;
         }
         catch (const InputError &)
