@@ -107,6 +107,8 @@ else()
   set(ARCFILTER_WITH_RENDER FALSE)
 endif()
 
+include(cmake/ros.cmake)
+
 if(ARCFILTER_BUILD_APPS)
   add_subdirectory(apps)
   add_executable(arcfilter_example examples/pipeline.cpp)

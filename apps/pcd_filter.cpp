@@ -4,6 +4,7 @@
 #include <arcfilter/io/output_guard.h>
 #include <arcfilter/map/octomap_io.h>
 #include <arcfilter/pipeline/pipeline.h>
+#include <arcfilter/ros/ros_bag_source.h>
 #include <arcfilter/version.h>
 
 #include <algorithm>
@@ -273,6 +274,9 @@ main (int argc, char **argv)
   app.add_option ("--prob-miss", cfg.prob_miss, "OctoMap miss probability")->check (arcfilter_apps::Within (0.0, 0.5, true, true))->capture_default_str ();
   app.add_option ("--clamp-min", cfg.clamp_min, "OctoMap lower clamping threshold")->check (arcfilter_apps::Within (0.0, 1.0, true, true))->capture_default_str ();
   app.add_option ("--clamp-max", cfg.clamp_max, "OctoMap upper clamping threshold")->check (arcfilter_apps::Within (0.0, 1.0, true, true))->capture_default_str ();
+  std::string bag_topic, world_frame;
+  app.add_option ("--topic", bag_topic, "A .bag input: the PointCloud2 topic (default: the bag's only one)");
+  app.add_option ("--world-frame", world_frame, "A .bag input: the tf frame poses are looked up in (default: the root of the tf tree above the clouds' frame)");
   app.add_option ("--frame", frame, "Frame of the points: sensor (transformed by the pose) or world")
     ->check (CLI::IsMember ({"sensor", "world"}))->capture_default_str ();
   app.add_option ("--poses", poses_file, "Pose file overriding VIEWPOINT: KITTI 3x4 or TUM 't tx ty tz qx qy qz qw'");
@@ -420,7 +424,33 @@ main (int argc, char **argv)
     if (!snapshot_path.empty ())
       snapshot_exe = snapshotExecutable ();
 #endif
-    arcfilter::SequenceReader reader (arcfilter::SequenceReader::listInputs (inputs), scan_rate);
+    // A ROS bag is one input of its own; anything else is PCD files, folders or lists.
+    bool bag_input = false;
+    for (const auto &in : inputs)
+      bag_input = bag_input || arcfilter::RosBagSource::isBag (in);
+    if (bag_input && inputs.size () > 1)
+      throw std::runtime_error ("a .bag input is read alone: filter each bag, or the PCD files, in a run of its own");
+    if (!bag_input && !bag_topic.empty ())
+      throw std::runtime_error ("--topic is for a .bag input");
+    if (!bag_input && !world_frame.empty ())
+      throw std::runtime_error ("--world-frame is for a .bag input");
+    if (bag_input && frame == "world" && !world_frame.empty ())
+      throw std::runtime_error ("--world-frame does nothing with --frame world: no transform is looked up");
+    auto openInputs = [&] () {
+      if (!bag_input)
+        return arcfilter::SequenceReader (arcfilter::SequenceReader::listInputs (inputs), scan_rate);
+#ifdef ARCFILTER_HAS_ROS
+      arcfilter::RosBagSource::Options o;
+      o.topic = bag_topic;
+      o.world_frame = world_frame;
+      o.points_in_world = frame == "world";
+      return arcfilter::SequenceReader (std::make_shared<arcfilter::RosBagSource> (inputs.front (), o), scan_rate);
+#else
+      throw arcfilter::InputError (inputs.front (), "reading a ROS bag needs arcfilter built with ROS 1 "
+                                                    "(scripts/install_deps.sh installs it; then rebuild)");
+#endif
+    };
+    arcfilter::SequenceReader reader = openInputs ();
     // Before hours of work, and before anything is written: no output may destroy an input or
     // another output, and each must be writable where it is named.
     {

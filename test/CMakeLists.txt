@@ -40,6 +40,16 @@ if(TARGET pcd_filter)
   add_dependencies(test_bad_inputs pcd_filter)
 endif()
 
+# Bags: written by the test itself with rosbag, read by RosBagSource and pcd_filter.
+if(TARGET arcfilter_ros AND TARGET pcd_filter)
+  arcfilter_add_test(test_ros_bag test_ros_bag.cpp)
+  target_include_directories(test_ros_bag SYSTEM PRIVATE ${rosbag_INCLUDE_DIRS} ${tf2_msgs_INCLUDE_DIRS}
+                             ${sensor_msgs_INCLUDE_DIRS})
+  target_link_libraries(test_ros_bag PRIVATE arcfilter::ros ${rosbag_LIBRARIES} nlohmann_json::nlohmann_json)
+  target_compile_definitions(test_ros_bag PRIVATE PCD_FILTER_EXE="$<TARGET_FILE:pcd_filter>")
+  add_dependencies(test_ros_bag pcd_filter)
+endif()
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_simulation.cpp)
   arcfilter_add_test(test_simulation test_simulation.cpp)
   target_link_libraries(test_simulation PRIVATE arcfilter::simulation)

@@ -259,9 +259,29 @@ namespace arcfilter
     return true;
   }
 
+  SequenceReader::SequenceReader (std::shared_ptr<const ScanSource> source, double scan_rate_hz)
+    : SequenceReader (std::vector<fs::path> (), scan_rate_hz)
+  {
+    source_ = std::move (source);
+    for (std::size_t i = 0; i < source_->size (); ++i)
+      files_.push_back (source_->name (i));
+  }
+
   void
   SequenceReader::read (std::size_t i, Scan &scan, std::string &buffer) const
   {
+    if (source_)
+    {
+      source_->read (i, scan);
+      scan.index = i;
+      if (!poses_.empty ())
+      {
+        scan.pose = poses_[i];
+        if (scan.pose.has_stamp)
+          scan.stamp = scan.pose.stamp;
+      }
+      return;
+    }
     readFile (files_.at (i), scan, buffer);
     scan.index = i;
     scan.stamp = static_cast<double> (i) / scan_rate_hz_;
@@ -349,6 +369,16 @@ namespace arcfilter
     {
       throw InputError (file, e.what ());
     }
+    fromCloud (file, origin, orientation, scan);
+  }
+
+  void
+  SequenceReader::fromCloud (const fs::path &file, const Eigen::Vector3d &origin, const Eigen::Quaterniond &orientation,
+                             Scan &scan)
+  {
+    scan.path = file;
+    if (!scan.blob)
+      throw InputError (file, "no point cloud");
     const auto &b = *scan.blob;
 
     // Fields: unique names, sane layout, x y z present.

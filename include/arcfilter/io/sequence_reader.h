@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -65,6 +66,21 @@ namespace arcfilter
     */
   Eigen::Vector3d localOrigin (const Scan &first, bool points_in_world);
 
+  /** \brief Scans that are not PCD files (the messages of a ROS bag, say), for SequenceReader. */
+  class ScanSource
+  {
+    public:
+      virtual ~ScanSource () = default;
+      /** \brief Number of scans. */
+      virtual std::size_t size () const = 0;
+      /** \brief A name for scan \a i: what messages and metrics call it; its filename() is the
+        * name of its filtered PCD. */
+      virtual std::filesystem::path name (std::size_t i) const = 0;
+      /** \brief Scan \a i with its blob, points, pose and stamp (see SequenceReader::fromCloud).
+        * May be called from several threads at once for different scans. \throws InputError. */
+      virtual void read (std::size_t i, Scan &scan) const = 0;
+  };
+
   /** \brief Streams a PCD sequence in order, one Scan at a time (memory: one scan).
     *
     * Points are taken to be in the sensor frame and the pose is the PCD VIEWPOINT (PCL's
@@ -93,6 +109,8 @@ namespace arcfilter
 
       /** \brief Read \a files in order; stamps are index / \a scan_rate_hz. */
       explicit SequenceReader (std::vector<std::filesystem::path> files, double scan_rate_hz = 10.0);
+      /** \brief Read the scans of \a source in order; files() are their names. */
+      explicit SequenceReader (std::shared_ptr<const ScanSource> source, double scan_rate_hz = 10.0);
 
       /** \brief Override the VIEWPOINT poses, one per file. \throws std::invalid_argument on a count mismatch. */
       void setPoses (std::vector<Pose> poses);
@@ -125,9 +143,16 @@ namespace arcfilter
       /** \brief Parse the bytes of a PCD file as readFile() does; \a file names it in errors. */
       static void parseScan (const std::string &bytes, const std::filesystem::path &file, Scan &scan);
 
+      /** \brief Complete \a scan from its blob (scan.blob, any fields) and the sensor pose
+        * \a origin / \a orientation, as a PCD file's are: the fields checked, the points
+        * extracted, the pose set. \a file names it in errors. \throws InputError. */
+      static void fromCloud (const std::filesystem::path &file, const Eigen::Vector3d &origin,
+                             const Eigen::Quaterniond &orientation, Scan &scan);
+
     private:
       std::vector<std::filesystem::path> files_;
       std::vector<Pose> poses_;
+      std::shared_ptr<const ScanSource> source_;
       double scan_rate_hz_;
       std::size_t next_ = 0;
       std::string bytes_;  // a scan file's bytes: one buffer for the sequence, not a fresh one per scan

@@ -1,0 +1,225 @@
+#include <arcfilter/ros/ros_bag_source.h>
+
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <tf2/buffer_core.h>
+#include <tf2/exceptions.h>
+#include <tf2_msgs/TFMessage.h>
+
+#include <cstdio>
+#include <mutex>
+#include <set>
+
+namespace fs = std::filesystem;
+
+namespace arcfilter
+{
+  namespace
+  {
+    // rosbag's own words for a damaged bag, with the way out.
+    std::string
+    bagProblem (const std::string &what)
+    {
+      return what + " (a truncated or unindexed bag: `rosbag reindex` may help)";
+    }
+  }
+
+  struct RosBagSource::Impl
+  {
+    fs::path path;
+    Options options;
+    rosbag::Bag bag;
+    std::unique_ptr<rosbag::View> clouds;
+    std::vector<rosbag::MessageInstance> messages;
+    tf2::BufferCore tf{::ros::Duration (1e9)};  // the whole bag: lookups are at any of its times
+    mutable std::mutex read;                    // a Bag reads one message at a time
+  };
+
+  RosBagSource::RosBagSource (const fs::path &bag, const Options &options) : impl_ (new Impl)
+  {
+    Impl &d = *impl_;
+    d.path = bag;
+    d.options = options;
+    std::error_code ec;
+    if (!fs::exists (bag, ec))
+      throw InputError (bag, "no such file or directory");
+    try
+    {
+      d.bag.open (bag.string (), rosbag::bagmode::Read);
+      rosbag::View all (d.bag);
+      std::set<std::string> cloud_topics;
+      bool have_tf = false;
+      for (const rosbag::ConnectionInfo *c : all.getConnections ())
+      {
+        if (c->datatype == "sensor_msgs/PointCloud2")
+          cloud_topics.insert (c->topic);
+        have_tf = have_tf || ((c->topic == "/tf" || c->topic == "/tf_static") && c->datatype == "tf2_msgs/TFMessage");
+      }
+      if (d.options.topic.empty ())
+      {
+        if (cloud_topics.empty ())
+          throw InputError (bag, "holds no sensor_msgs/PointCloud2 topic");
+        if (cloud_topics.size () > 1)
+        {
+          std::string list;
+          for (const auto &t : cloud_topics)
+            list += (list.empty () ? "" : ", ") + t;
+          throw InputError (bag, "holds several PointCloud2 topics (" + list + "): choose one with --topic");
+        }
+        d.options.topic = *cloud_topics.begin ();
+      }
+      else if (!cloud_topics.count (d.options.topic))
+      {
+        std::string list;
+        for (const auto &t : cloud_topics)
+          list += (list.empty () ? "" : ", ") + t;
+        throw InputError (bag, "has no PointCloud2 topic " + d.options.topic +
+                                   (list.empty () ? std::string (" (it has none)") : " (it has " + list + ")"));
+      }
+      if (!d.options.points_in_world)
+      {
+        if (!have_tf)
+          throw InputError (bag, "has no /tf or /tf_static to place the clouds: record the transforms, or give "
+                                 "--frame world if the clouds are already in the world frame");
+        rosbag::View tf_view (d.bag, rosbag::TopicQuery (std::vector<std::string>{"/tf", "/tf_static"}));
+        for (const rosbag::MessageInstance &m : tf_view)
+          if (const auto msg = m.instantiate<tf2_msgs::TFMessage> ())
+            for (const auto &t : msg->transforms)
+              d.tf.setTransform (t, "bag", m.getTopic () == "/tf_static");
+      }
+      d.clouds.reset (new rosbag::View (d.bag, rosbag::TopicQuery (d.options.topic)));
+      for (const rosbag::MessageInstance &m : *d.clouds)
+        d.messages.push_back (m);
+    }
+    catch (const rosbag::BagException &e)
+    {
+      throw InputError (bag, bagProblem (e.what ()));
+    }
+    if (d.messages.empty ())
+      throw InputError (bag, "topic " + d.options.topic + " holds no message");
+    if (!d.options.points_in_world && d.options.world_frame.empty ())
+    {
+      // The root of the tree above the first cloud's frame: where the flight is mapped.
+      Scan first;
+      sensor_msgs::PointCloud2::ConstPtr msg;
+      try
+      {
+        msg = d.messages.front ().instantiate<sensor_msgs::PointCloud2> ();
+      }
+      catch (const rosbag::BagException &e)
+      {
+        throw InputError (name (0), bagProblem (e.what ()));
+      }
+      std::string frame = msg ? msg->header.frame_id : std::string ();
+      if (!frame.empty () && frame[0] == '/')
+        frame.erase (0, 1);
+      std::string parent;
+      for (int depth = 0; depth < 1000 && d.tf._getParent (frame, ::ros::Time (), parent); ++depth)
+        frame = parent;
+      d.options.world_frame = frame;
+    }
+  }
+
+  RosBagSource::~RosBagSource () = default;
+
+  std::size_t
+  RosBagSource::size () const
+  {
+    return impl_->messages.size ();
+  }
+
+  fs::path
+  RosBagSource::name (std::size_t i) const
+  {
+    char n[32];
+    std::snprintf (n, sizeof n, "%06zu.pcd", i);
+    return impl_->path / n;
+  }
+
+  const std::string &
+  RosBagSource::topic () const
+  {
+    return impl_->options.topic;
+  }
+
+  const std::string &
+  RosBagSource::worldFrame () const
+  {
+    return impl_->options.world_frame;
+  }
+
+  void
+  RosBagSource::read (std::size_t i, Scan &scan) const
+  {
+    const Impl &d = *impl_;
+    const fs::path file = name (i);
+    sensor_msgs::PointCloud2::Ptr msg;
+    try
+    {
+      std::lock_guard<std::mutex> lock (d.read);
+      msg = d.messages.at (i).instantiate<sensor_msgs::PointCloud2> ();
+    }
+    catch (const rosbag::BagException &e)
+    {
+      throw InputError (file, bagProblem (e.what ()));
+    }
+    if (!msg)
+      throw InputError (file, "not a sensor_msgs/PointCloud2");
+    if (msg->is_bigendian)
+      throw InputError (file, "a big-endian cloud: arcfilter reads little-endian clouds only");
+
+    // The message's layout as it is: PCL's field types are ROS's, numbered alike.
+    if (!scan.blob || scan.blob.use_count () != 1)
+      scan.blob.reset (new pcl::PCLPointCloud2);
+    pcl::PCLPointCloud2 &b = *scan.blob;
+    b.fields.clear ();
+    for (const auto &f : msg->fields)
+    {
+      pcl::PCLPointField p;
+      p.name = f.name;
+      p.offset = f.offset;
+      p.datatype = f.datatype;
+      p.count = f.count;
+      b.fields.push_back (p);
+    }
+    b.width = msg->width;
+    b.height = msg->height;
+    b.point_step = msg->point_step;
+    b.row_step = msg->row_step;
+    b.is_bigendian = false;
+    b.is_dense = msg->is_dense;
+    b.data.swap (msg->data);
+
+    Eigen::Vector3d origin = Eigen::Vector3d::Zero ();
+    Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity ();
+    if (!d.options.points_in_world)
+    {
+      std::string frame = msg->header.frame_id;
+      if (!frame.empty () && frame[0] == '/')
+        frame.erase (0, 1);
+      try
+      {
+        const auto t = d.tf.lookupTransform (d.options.world_frame, frame, msg->header.stamp);
+        origin = Eigen::Vector3d (t.transform.translation.x, t.transform.translation.y, t.transform.translation.z);
+        orientation = Eigen::Quaterniond (t.transform.rotation.w, t.transform.rotation.x, t.transform.rotation.y,
+                                          t.transform.rotation.z);
+      }
+      catch (const tf2::TransformException &e)
+      {
+        char stamp[64];
+        std::snprintf (stamp, sizeof stamp, "%.9f", msg->header.stamp.toSec ());
+        std::string why = e.what ();
+        const auto nl = why.find ('\n');
+        if (nl != std::string::npos)
+          why.erase (nl);
+        throw InputError (file, "no transform from " + frame + " to " + d.options.world_frame + " at " + stamp +
+                                    " s: " + why);
+      }
+    }
+    SequenceReader::fromCloud (file, origin, orientation, scan);
+    scan.stamp = msg->header.stamp.toSec ();
+    scan.pose.stamp = scan.stamp;
+    scan.pose.has_stamp = true;
+  }
+}

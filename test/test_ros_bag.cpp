@@ -1,0 +1,266 @@
+// ROS 1 bags as input: RosBagSource against an analytic trajectory, and pcd_filter on a bag
+// against pcd_filter on the same scans and poses as PCD files.
+#include <arcfilter/io/pcd_sequence_writer.h>
+#include <arcfilter/ros/ros_bag_source.h>
+
+#include <rosbag/bag.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <tf2_msgs/TFMessage.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+#include <random>
+
+#include "cli_utils.h"
+
+namespace fs = std::filesystem;
+using arcfilter_test::Fixture;
+using arcfilter_test::countLines;
+using arcfilter_test::loadJson;
+
+namespace
+{
+  constexpr double kT0 = 100.0;  // the bag's first cloud stamp, s
+
+  // body in world at time t: along x at 2 m/s, turning about z at 0.1 rad/s.
+  Eigen::Isometry3d
+  bodyPose (double t)
+  {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity ();
+    T.translation () = Eigen::Vector3d (5.0 + 2.0 * (t - kT0), 0.3, 3.0);
+    T.linear () = Eigen::AngleAxisd (0.1 * (t - kT0), Eigen::Vector3d::UnitZ ()).toRotationMatrix ();
+    return T;
+  }
+
+  // sensor in body: mounted on its side, 0.2 m ahead.
+  Eigen::Isometry3d
+  mount ()
+  {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity ();
+    T.translation () = Eigen::Vector3d (0.2, 0.0, -0.1);
+    T.linear () = Eigen::AngleAxisd (M_PI / 2, Eigen::Vector3d::UnitX ()).toRotationMatrix ();
+    return T;
+  }
+
+  geometry_msgs::TransformStamped
+  transform (const std::string &parent, const std::string &child, double t, const Eigen::Isometry3d &T)
+  {
+    geometry_msgs::TransformStamped m;
+    m.header.frame_id = parent;
+    m.header.stamp = ros::Time (t);
+    m.child_frame_id = child;
+    m.transform.translation.x = T.translation ().x ();
+    m.transform.translation.y = T.translation ().y ();
+    m.transform.translation.z = T.translation ().z ();
+    const Eigen::Quaterniond q (T.linear ());
+    m.transform.rotation.x = q.x ();
+    m.transform.rotation.y = q.y ();
+    m.transform.rotation.z = q.z ();
+    m.transform.rotation.w = q.w ();
+    return m;
+  }
+
+  /** A flight past a ground plane and a wall with arc particles, as a VLP-16-like driver records
+    * it: x y z intensity (float32), ring (uint16) and label (uint32) in a 32-byte point with
+    * padding; tf world -> body at 50 Hz (not in step with the clouds), body -> sensor static.
+    * \a tf false leaves the transforms out; \a second_topic adds another cloud topic. */
+  void
+  writeBag (const fs::path &file, int scans, bool tf = true, bool second_topic = false)
+  {
+    rosbag::Bag bag (file.string (), rosbag::bagmode::Write);
+    std::mt19937 rng (3);
+    std::normal_distribution<float> noise (0.f, 0.02f);
+    std::uniform_real_distribution<float> u (-1.f, 1.f), inten (0.f, 60.f);
+    std::vector<Eigen::Vector3d> structure;
+    for (double x = 0.0; x < 40.0; x += 0.4)
+      for (double y = -8.0; y < 8.0; y += 0.4)
+        structure.emplace_back (x, y, 0.0);
+    for (double x = 0.0; x < 40.0; x += 0.4)
+      for (double z = 0.0; z < 6.0; z += 0.4)
+        structure.emplace_back (x, 8.0, z);
+    if (tf)
+    {
+      tf2_msgs::TFMessage st;
+      st.transforms.push_back (transform ("body", "sensor", kT0 - 1.0, mount ()));
+      bag.write ("/tf_static", ros::Time (kT0 - 1.0), st);
+      for (double t = kT0 - 0.5; t < kT0 + 0.1 * scans + 0.5; t += 0.02)
+      {
+        tf2_msgs::TFMessage m;
+        m.transforms.push_back (transform ("world", "body", t + 0.007, bodyPose (t + 0.007)));
+        bag.write ("/tf", ros::Time (t + 0.007), m);
+      }
+    }
+    for (int s = 0; s < scans; ++s)
+    {
+      const double t = kT0 + 0.1 * s;
+      const Eigen::Isometry3d world_to_sensor = (bodyPose (t) * mount ()).inverse ();
+      sensor_msgs::PointCloud2 c;
+      c.header.frame_id = "sensor";
+      c.header.stamp = ros::Time (t);
+      c.header.seq = s;
+      const char *names[] = {"x", "y", "z", "intensity", "ring", "label"};
+      const std::uint32_t offsets[] = {0, 4, 8, 16, 20, 24};
+      const std::uint8_t types[] = {7, 7, 7, 7, 4, 6};  // FLOAT32, UINT16, UINT32
+      for (int f = 0; f < 6; ++f)
+      {
+        sensor_msgs::PointField pf;
+        pf.name = names[f];
+        pf.offset = offsets[f];
+        pf.datatype = types[f];
+        pf.count = 1;
+        c.fields.push_back (pf);
+      }
+      c.point_step = 32;
+      c.height = 1;
+      auto add = [&] (const Eigen::Vector3d &w, std::uint32_t label) {
+        const Eigen::Vector3f p = (world_to_sensor * w).cast<float> () + Eigen::Vector3f (noise (rng), noise (rng), noise (rng));
+        std::uint8_t point[32] = {0};
+        const float i = inten (rng);
+        const std::uint16_t ring = static_cast<std::uint16_t> (c.data.size () / 32 % 16);
+        std::memcpy (point, p.data (), 12);
+        std::memcpy (point + 16, &i, 4);
+        std::memcpy (point + 20, &ring, 2);
+        std::memcpy (point + 24, &label, 4);
+        c.data.insert (c.data.end (), point, point + 32);
+      };
+      for (const auto &w : structure)
+        add (w, 0);
+      for (int i = 0; i < 25; ++i)
+        add (Eigen::Vector3d (20.0 + 20.0 * u (rng), 5.0 * u (rng), 14.0 + 8.0 * u (rng)), 1);
+      c.width = static_cast<std::uint32_t> (c.data.size () / 32);
+      c.row_step = c.width * c.point_step;
+      c.is_dense = true;
+      bag.write ("/velodyne_points", ros::Time (t + 0.03), c);  // recorded a little after its stamp
+      if (second_topic)
+        bag.write ("/other_points", ros::Time (t + 0.03), c);
+    }
+  }
+
+  std::string
+  slurp (const fs::path &p)
+  {
+    std::ifstream f (p, std::ios::binary);
+    return std::string ((std::istreambuf_iterator<char> (f)), std::istreambuf_iterator<char> ());
+  }
+}
+
+TEST (RosBagSource, PosesComeFromTheTfChainAtEachCloudsStamp)
+{
+  Fixture fx;
+  writeBag (fx.dir / "flight.bag", 12);
+  arcfilter::RosBagSource source (fx.dir / "flight.bag", {});
+  EXPECT_EQ (source.topic (), "/velodyne_points");
+  EXPECT_EQ (source.worldFrame (), "world");
+  ASSERT_EQ (source.size (), 12u);
+  EXPECT_EQ (source.name (3), fx.dir / "flight.bag" / "000003.pcd");
+  for (std::size_t i = 0; i < source.size (); ++i)
+  {
+    arcfilter::Scan scan;
+    source.read (i, scan);
+    const double t = kT0 + 0.1 * static_cast<double> (i);
+    EXPECT_NEAR (scan.stamp, t, 1e-9);
+    // tf2 interpolates linearly between the 50 Hz samples: exact for this trajectory's
+    // translation, and its slerp is exact for a constant turn rate.
+    const Eigen::Isometry3d truth = bodyPose (t) * mount ();
+    EXPECT_LT ((scan.pose.t - truth.translation ()).norm (), 1e-9) << i;
+    EXPECT_LT (scan.pose.q.angularDistance (Eigen::Quaterniond (truth.linear ())), 1e-9) << i;
+    // Every field as the message holds it, the padding left out of nothing: 32-byte points.
+    EXPECT_EQ (scan.blob->point_step, 32u);
+    EXPECT_EQ (scan.blob->fields.size (), 6u);
+    EXPECT_TRUE (scan.has_intensity);
+    EXPECT_TRUE (scan.has_label);
+    EXPECT_EQ (scan.points->size (), scan.blob->width);
+  }
+}
+
+TEST (RosBagSource, PcdFilterOnABagKeepsWhatItKeepsOnTheSamePcdFiles)
+{
+  Fixture fx;
+  writeBag (fx.dir / "flight.bag", 30);
+  // The same scans and poses as PCD files: what the bag source reads, written with its poses.
+  {
+    arcfilter::RosBagSource source (fx.dir / "flight.bag", {});
+    arcfilter::PcdSequenceWriter w (fx.dir / "pcd");
+    for (std::size_t i = 0; i < source.size (); ++i)
+    {
+      arcfilter::Scan scan;
+      source.read (i, scan);
+      pcl::Indices all (scan.points->size ());
+      std::iota (all.begin (), all.end (), 0);
+      w.write (scan, all);
+    }
+  }
+  for (const std::string filter : {"ratf", "tprf", "ror", "dror", "dsor", "lior", "none"})
+    for (const std::string threads : {"1", "2"})
+    {
+      SCOPED_TRACE (filter + ", --threads " + threads);
+      const std::string common = " -q --filter " + filter + " --threads " + threads;
+      const fs::path a = fx.dir / ("bag_" + filter + threads), b = fx.dir / ("pcd_" + filter + threads);
+      auto r = fx.run ((fx.dir / "flight.bag").string () + common + " --output-dir " + a.string () + " --map " +
+                       a.string () + ".bt --metrics " + a.string () + ".json");
+      ASSERT_EQ (r.rc, 0) << r.err;
+      r = fx.run ((fx.dir / "pcd").string () + common + " --output-dir " + b.string () + " --map " + b.string () +
+                  ".bt --metrics " + b.string () + ".json");
+      ASSERT_EQ (r.rc, 0) << r.err;
+      const auto ma = loadJson (a.string () + ".json"), mb = loadJson (b.string () + ".json");
+      EXPECT_EQ (ma["points_kept"], mb["points_kept"]);
+      EXPECT_EQ (ma["scans"].get<int> (), 30);
+      for (int i = 0; i < 30; ++i)
+      {
+        char name[32];
+        std::snprintf (name, sizeof name, "%06d.pcd", i);
+        ASSERT_EQ (slurp (a / name), slurp (b / name)) << name;
+      }
+      EXPECT_EQ (slurp (a.string () + ".bt"), slurp (b.string () + ".bt"));
+    }
+}
+
+TEST (RosBagSource, BadBagsGiveOneClearLine)
+{
+  Fixture fx;
+  writeBag (fx.dir / "two.bag", 3, true, true);
+  writeBag (fx.dir / "notf.bag", 3, false);
+  writeBag (fx.dir / "good.bag", 3);
+  {
+    const std::string bytes = slurp (fx.dir / "good.bag");
+    std::ofstream (fx.dir / "truncated.bag", std::ios::binary) << bytes.substr (0, bytes.size () / 2);
+  }
+  std::ofstream (fx.dir / "text.bag") << "not a bag\n";
+  struct Case
+  {
+    std::string args, message;
+  };
+  const std::vector<Case> cases = {
+    {"two.bag", "two.bag: holds several PointCloud2 topics (/other_points, /velodyne_points): choose one with --topic"},
+    {"two.bag --topic /lidar", "two.bag: has no PointCloud2 topic /lidar (it has /other_points, /velodyne_points)"},
+    {"notf.bag", "notf.bag: has no /tf or /tf_static to place the clouds: record the transforms, or give --frame world"},
+    {"good.bag --world-frame map", "000000.pcd: no transform from sensor to map at 100.000000000 s"},
+    {"truncated.bag", "`rosbag reindex` may help"},
+    {"text.bag", "`rosbag reindex` may help"},
+    {"good.bag good.bag", "a .bag input is read alone"},
+  };
+  for (const auto &c : cases)
+  {
+    std::string args;
+    std::istringstream words (c.args);
+    for (std::string w; words >> w;)
+      args += (w.size () > 4 && w.substr (w.size () - 4) == ".bag" ? (fx.dir / w).string () : w) + " ";
+    const auto r = fx.run (args + "-q --output-dir " + (fx.dir / "out").string ());
+    EXPECT_EQ (r.rc, 1) << c.args << ": " << r.err;
+    EXPECT_EQ (countLines (r.err), 1u) << c.args << ": " << r.err;
+    EXPECT_NE (r.err.find (c.message), std::string::npos) << c.args << ": " << r.err;
+    EXPECT_EQ (r.err.rfind ("pcd_filter: error: ", 0), 0u) << r.err;
+  }
+  // Clouds already in the world frame need no tf; --topic picks one of several.
+  auto r = fx.run ((fx.dir / "notf.bag").string () + " -q --frame world --metrics " + (fx.dir / "w.json").string ());
+  EXPECT_EQ (r.rc, 0) << r.err;
+  EXPECT_EQ (loadJson (fx.dir / "w.json")["scans"].get<int> (), 3);
+  r = fx.run ((fx.dir / "two.bag").string () + " -q --topic /other_points --metrics " + (fx.dir / "t.json").string ());
+  EXPECT_EQ (r.rc, 0) << r.err;
+  // A bag's options on PCD input are refused.
+  r = fx.run ((fx.dir / "out").string () + " -q --topic /velodyne_points");
+  EXPECT_EQ (r.rc, 1);
+  EXPECT_NE (r.err.find ("--topic is for a .bag input"), std::string::npos) << r.err;
+}
