@@ -149,8 +149,14 @@ namespace
       if (!j.contains ("inputs") || !j["inputs"].is_object () || !j["inputs"].contains ("files") ||
           !j["inputs"]["files"].is_array () || j["inputs"]["files"].empty ())
         throw std::runtime_error ("--config " + path + ": lists no input files");
+      // The scans read, one by one; a bag's are messages, named by the bag itself.
+      const auto &inputs = j["inputs"];
+      bool bag = false;
+      if (inputs.contains ("arguments") && inputs["arguments"].is_array ())
+        for (const auto &a : inputs["arguments"])
+          bag = bag || (a.is_string () && arcfilter::RosBagSource::isBag (a.get<std::string> ()));
       args.push_back ("--");
-      for (const auto &f : j["inputs"]["files"])
+      for (const auto &f : bag ? inputs["arguments"] : inputs["files"])
         args.push_back (f.get<std::string> ());
     }
     const std::string version = j["tool"].value ("version", ""), git = j["tool"].value ("git", "");
@@ -391,6 +397,10 @@ main (int argc, char **argv)
     metrics.tool = "pcd_filter";
     metrics.options = run_options;
     metrics.inputs = run_inputs;
+    metrics.input_arguments.clear ();
+    for (const auto &in : inputs)
+      metrics.input_arguments.push_back (!in.empty () && in[0] == '@' ? "@" + std::filesystem::absolute (in.substr (1)).string ()
+                                                                       : std::filesystem::absolute (in).string ());
     try
     {
       if (!metrics_path.empty ())

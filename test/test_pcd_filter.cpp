@@ -640,7 +640,7 @@ TEST (PcdFilter, ConfigRerunsARunFromItsMetrics)
   EXPECT_EQ (slurp (fx.dir / "a.bt"), slurp (fx.dir / "b.bt"));
   const auto b = loadJson (fx.dir / "b.json");
   EXPECT_EQ (b["filter"], a["filter"]);
-  EXPECT_EQ (b["inputs"], a["inputs"]);
+  EXPECT_EQ (b["inputs"]["files"], a["inputs"]["files"]);
   EXPECT_EQ (b["points_kept"], a["points_kept"]);
 
   // What the command line gives wins; options of another filter are left out, not refused.

@@ -215,6 +215,16 @@ TEST (RosBagSource, PcdFilterOnABagKeepsWhatItKeepsOnTheSamePcdFiles)
       }
       EXPECT_EQ (slurp (a.string () + ".bt"), slurp (b.string () + ".bt"));
     }
+  // A bag run reruns from its metrics too.
+  const fs::path a = fx.dir / "bag_ratf1", c = fx.dir / "rerun";
+  const auto r = fx.run ("-q --config " + a.string () + ".json --output-dir " + c.string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  for (int i = 0; i < 30; ++i)
+  {
+    char name[32];
+    std::snprintf (name, sizeof name, "%06d.pcd", i);
+    ASSERT_EQ (slurp (a / name), slurp (c / name)) << name;
+  }
 }
 
 TEST (RosBagSource, BadBagsGiveOneClearLine)

@@ -97,7 +97,7 @@ namespace arcfilter
         case Option::Kind::List: o[opt.name] = opt.values; break;
         default: o[opt.name] = opt.values.empty () ? std::string () : opt.values.front ();
       }
-    j["inputs"] = {{"count", inputs.size ()}, {"files", inputs}};
+    j["inputs"] = {{"count", inputs.size ()}, {"files", inputs}, {"arguments", input_arguments}};
     auto &t = j["timing_ms"];
     for (std::size_t i = 0; i < static_cast<std::size_t> (Stage::Count); ++i)
     {

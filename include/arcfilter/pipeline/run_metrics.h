@@ -29,6 +29,7 @@ namespace arcfilter
     /// string, a list an array, a flag true or false.
     std::vector<Option> options;
     std::vector<std::string> inputs;     ///< the scans, in the order read
+    std::vector<std::string> input_arguments;  ///< the inputs as the command line named them (absolute)
     std::uint64_t scans = 0;             ///< scans processed
     std::uint64_t scans_skipped = 0;     ///< bad files skipped (on-error skip)
     std::uint64_t empty_scans = 0;       ///< scans with no finite point
