@@ -5,6 +5,7 @@
 #include <arcfilter/map/octomap_io.h>
 #include <arcfilter/pipeline/pipeline.h>
 #include <arcfilter/ros/ros_bag_source.h>
+#include <arcfilter/ros/ros_bag_writer.h>
 #include <arcfilter/version.h>
 
 #include <algorithm>
@@ -280,9 +281,11 @@ main (int argc, char **argv)
   app.add_option ("--prob-miss", cfg.prob_miss, "OctoMap miss probability")->check (arcfilter_apps::Within (0.0, 0.5, true, true))->capture_default_str ();
   app.add_option ("--clamp-min", cfg.clamp_min, "OctoMap lower clamping threshold")->check (arcfilter_apps::Within (0.0, 1.0, true, true))->capture_default_str ();
   app.add_option ("--clamp-max", cfg.clamp_max, "OctoMap upper clamping threshold")->check (arcfilter_apps::Within (0.0, 1.0, true, true))->capture_default_str ();
-  std::string bag_topic, world_frame;
+  std::string bag_topic, world_frame, output_bag, removed_topic;
   app.add_option ("--topic", bag_topic, "A .bag input: the PointCloud2 topic (default: the bag's only one)");
   app.add_option ("--world-frame", world_frame, "A .bag input: the tf frame poses are looked up in (default: the root of the tf tree above the clouds' frame)");
+  app.add_option ("--output-bag", output_bag, "A .bag input: a copy of it (every message, in time order) in which each cloud of --topic holds only its kept points");
+  app.add_option ("--removed-topic", removed_topic, "With --output-bag: also write each cloud's removed points on this topic");
   app.add_option ("--frame", frame, "Frame of the points: sensor (transformed by the pose) or world")
     ->check (CLI::IsMember ({"sensor", "world"}))->capture_default_str ();
   app.add_option ("--poses", poses_file, "Pose file overriding VIEWPOINT: KITTI 3x4 or TUM 't tx ty tz qx qy qz qw'");
@@ -444,8 +447,16 @@ main (int argc, char **argv)
       throw std::runtime_error ("--topic is for a .bag input");
     if (!bag_input && !world_frame.empty ())
       throw std::runtime_error ("--world-frame is for a .bag input");
+    if (!bag_input && !output_bag.empty ())
+      throw std::runtime_error ("--output-bag is for a .bag input");
+    if (!removed_topic.empty () && output_bag.empty ())
+      throw std::runtime_error ("--removed-topic needs --output-bag");
     if (bag_input && frame == "world" && !world_frame.empty ())
       throw std::runtime_error ("--world-frame does nothing with --frame world: no transform is looked up");
+#ifdef ARCFILTER_HAS_ROS
+    std::shared_ptr<arcfilter::RosBagSource> bag_source;
+    std::unique_ptr<arcfilter::RosBagWriter> bag_writer;
+#endif
     auto openInputs = [&] () {
       if (!bag_input)
         return arcfilter::SequenceReader (arcfilter::SequenceReader::listInputs (inputs), scan_rate);
@@ -454,7 +465,8 @@ main (int argc, char **argv)
       o.topic = bag_topic;
       o.world_frame = world_frame;
       o.points_in_world = frame == "world";
-      return arcfilter::SequenceReader (std::make_shared<arcfilter::RosBagSource> (inputs.front (), o), scan_rate);
+      bag_source = std::make_shared<arcfilter::RosBagSource> (inputs.front (), o);
+      return arcfilter::SequenceReader (bag_source, scan_rate);
 #else
       throw arcfilter::InputError (inputs.front (), "reading a ROS bag needs arcfilter built with ROS 1 "
                                                     "(scripts/install_deps.sh installs it; then rebuild)");
@@ -485,6 +497,8 @@ main (int argc, char **argv)
         guard.addOutputFile (timing_csv, "--timing-csv", {".csv"});
       if (!snapshot_path.empty ())
         guard.addOutputFile (snapshot_path, "--snapshot", {".png"});
+      if (!output_bag.empty ())
+        guard.addOutputFile (output_bag, "--output-bag", {".bag"});
       guard.check ();
       guard.makeFolders ();
     }
@@ -537,7 +551,7 @@ main (int argc, char **argv)
         names.push_back (f.filename ());
       const std::filesystem::path dir = arcfilter::OutputGuard::resolve (cfg.output_dir);
       const std::string origin_path = cfg.map_path.empty () ? "" : arcfilter::mapOriginPath (cfg.map_path);
-      for (const std::string *other : std::initializer_list<const std::string *>{&cfg.map_path, &origin_path, &metrics_path, &timing_csv, &snapshot_path})
+      for (const std::string *other : std::initializer_list<const std::string *>{&cfg.map_path, &origin_path, &metrics_path, &timing_csv, &snapshot_path, &output_bag})
         if (!other->empty ())
         {
           const std::filesystem::path rel = arcfilter::OutputGuard::resolve (*other).lexically_relative (dir);
@@ -559,6 +573,13 @@ main (int argc, char **argv)
       }
     }
     cfg.world_frame = frame == "world";
+#ifdef ARCFILTER_HAS_ROS
+    if (!output_bag.empty ())
+    {
+      bag_writer = std::make_unique<arcfilter::RosBagWriter> (inputs.front (), bag_source->topic (), output_bag, removed_topic);
+      cfg.on_kept = [&bag_writer] (const arcfilter::Scan &scan, const pcl::Indices &kept) { bag_writer->write (scan.index, kept); };
+    }
+#endif
     cfg.filter.scan_rate = scan_rate;
     cfg.filter.threads = static_cast<unsigned> (threads);
     std::unique_ptr<std::FILE, int (*) (std::FILE *)> csv (nullptr, &std::fclose);
@@ -606,6 +627,10 @@ main (int argc, char **argv)
                               report);
       if (csv && (std::fflush (csv.get ()) != 0 || std::ferror (csv.get ())))
         throw std::runtime_error (timing_csv + ": cannot write (disk full?)");
+#ifdef ARCFILTER_HAS_ROS
+      if (bag_writer)
+        bag_writer->finish (!metrics.interrupted);
+#endif
     }
     catch (...)
     {
@@ -724,6 +749,8 @@ main (int argc, char **argv)
                      metrics.origin[1], metrics.origin[2], arcfilter::mapOriginPath (cfg.map_path).c_str ());
       std::printf ("\n");
     }
+    if (!output_bag.empty ())
+      std::printf ("filtered bag: %s\n", output_bag.c_str ());
     if (!metrics_path.empty ())
       std::printf ("metrics: %s\n", metrics_path.c_str ());
     if (!snapshot_path.empty () && !metrics.interrupted)

@@ -4,6 +4,7 @@
 #include <arcfilter/ros/ros_bag_source.h>
 
 #include <rosbag/bag.h>
+#include <rosbag/view.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <tf2_msgs/TFMessage.h>
 
@@ -273,4 +274,65 @@ TEST (RosBagSource, BadBagsGiveOneClearLine)
   r = fx.run ((fx.dir / "out").string () + " -q --topic /velodyne_points");
   EXPECT_EQ (r.rc, 1);
   EXPECT_NE (r.err.find ("--topic is for a .bag input"), std::string::npos) << r.err;
+}
+
+TEST (RosBagWriter, OutputBagIsTheInputWithEachCloudFiltered)
+{
+  Fixture fx;
+  writeBag (fx.dir / "flight.bag", 10);
+  const auto r = fx.run ((fx.dir / "flight.bag").string () + " -q --output-dir " + (fx.dir / "out").string () +
+                         " --output-bag " + (fx.dir / "filtered.bag").string () + " --removed-topic /arcs");
+  ASSERT_EQ (r.rc, 0) << r.err;
+  rosbag::Bag in ((fx.dir / "flight.bag").string ()), out ((fx.dir / "filtered.bag").string ());
+  rosbag::View vin (in), vout (out, rosbag::TopicQuery (std::vector<std::string>{"/tf", "/tf_static", "/velodyne_points"}));
+  rosbag::View arcs (out, rosbag::TopicQuery ("/arcs"));
+  // Every message, in time order; the clouds with only their kept points.
+  auto a = vin.begin ();
+  auto b = vout.begin ();
+  auto removed = arcs.begin ();
+  int clouds = 0;
+  for (; a != vin.end () && b != vout.end (); ++a, ++b)
+  {
+    ASSERT_EQ (a->getTopic (), b->getTopic ());
+    ASSERT_EQ (a->getTime (), b->getTime ());
+    EXPECT_EQ (a->getMD5Sum (), b->getMD5Sum ());
+    if (a->getTopic () != "/velodyne_points")
+    {
+      EXPECT_EQ (a->size (), b->size ());
+      continue;
+    }
+    const auto raw = a->instantiate<sensor_msgs::PointCloud2> ();
+    const auto kept = b->instantiate<sensor_msgs::PointCloud2> ();
+    ASSERT_NE (removed, arcs.end ());
+    const auto gone = removed->instantiate<sensor_msgs::PointCloud2> ();
+    ++removed;
+    EXPECT_EQ (kept->header.stamp, raw->header.stamp);
+    EXPECT_EQ (kept->header.frame_id, raw->header.frame_id);
+    EXPECT_EQ (kept->header.seq, raw->header.seq);
+    EXPECT_EQ (kept->fields, raw->fields);
+    EXPECT_EQ (kept->point_step, 32u);
+    EXPECT_EQ (gone->header.stamp, raw->header.stamp);
+    EXPECT_EQ (kept->width + gone->width, raw->width);
+    EXPECT_GT (gone->width, 0u);
+    // The same points as the filtered PCD, in its order.
+    char name[32];
+    std::snprintf (name, sizeof name, "%06d.pcd", clouds++);
+    arcfilter::Scan pcd;
+    arcfilter::SequenceReader::readFile (fx.dir / "out" / name, pcd);
+    ASSERT_EQ (pcd.points->size (), kept->width) << name;
+    for (std::size_t i = 0; i < kept->width; ++i)
+    {
+      float xyz[3];
+      std::memcpy (xyz, kept->data.data () + i * 32, 12);
+      ASSERT_EQ (xyz[0], (*pcd.points)[i].x) << name << " point " << i;
+      ASSERT_EQ (xyz[2], (*pcd.points)[i].z) << name << " point " << i;
+    }
+  }
+  EXPECT_EQ (a, vin.end ());
+  EXPECT_EQ (b, vout.end ());
+  EXPECT_EQ (clouds, 10);
+  // Output bag options without a bag input are refused.
+  const auto bad = fx.run ((fx.dir / "out").string () + " -q --output-bag " + (fx.dir / "x.bag").string ());
+  EXPECT_EQ (bad.rc, 1);
+  EXPECT_NE (bad.err.find ("--output-bag is for a .bag input"), std::string::npos) << bad.err;
 }

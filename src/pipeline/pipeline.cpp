@@ -104,6 +104,12 @@ namespace arcfilter
         writer->write (scan, kept);
         io_write_ms += msBetween (t0, Clock::now ());
       }
+      if (cfg.on_kept)
+      {
+        const auto t0 = Clock::now ();
+        cfg.on_kept (scan, kept);
+        io_write_ms += msBetween (t0, Clock::now ());
+      }
       const auto t1 = Clock::now ();
       const bool flushed = sink.addScan (world, kept, world.sensor_origin_.head<3> ());
       const double add_ms = msBetween (t1, Clock::now ());

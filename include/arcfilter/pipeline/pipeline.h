@@ -29,6 +29,9 @@ namespace arcfilter
     /// the first scan that reads. With a map, it is also written to map_path + ".origin".
     std::optional<Eigen::Vector3d> origin;
     const std::atomic<bool> *stop = nullptr; ///< set from a signal handler to stop after the current scan
+    /// Each scan's kept points, in scan order, after its filtered PCD is written (another sink,
+    /// such as an output bag; its time counts as writing). Throwing stops the run.
+    std::function<void (const Scan &, const pcl::Indices &)> on_kept;
   };
 
   /** \brief Progress after each scan: scans done (incl. skipped), total. */
