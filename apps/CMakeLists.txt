@@ -29,6 +29,10 @@ if(TARGET arcfilter_ros)
   target_link_libraries(pcd_filter PRIVATE arcfilter::ros)
 endif()
 arcfilter_add_app(pcd_evaluate pcd_evaluate.cpp)
+if(TARGET arcfilter_ros)
+  target_compile_definitions(pcd_evaluate PRIVATE ARCFILTER_HAS_ROS)
+  target_link_libraries(pcd_evaluate PRIVATE arcfilter::ros)
+endif()
 
 arcfilter_add_app(pcd_inject_arcs pcd_inject_arcs.cpp)
 # It reads its input clouds with pcl::io (any PCD PCL reads).

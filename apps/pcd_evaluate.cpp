@@ -4,6 +4,7 @@
 #include <arcfilter/evaluation/evaluation.h>
 #include <arcfilter/map/octomap_io.h>
 #include <arcfilter/io/sequence_reader.h>
+#include <arcfilter/ros/ros_bag_source.h>
 #include <arcfilter/version.h>
 
 #include <cstdio>
@@ -29,7 +30,10 @@ main (int argc, char **argv)
                "point removed, FN = kept, FP = real point removed, TN = kept.",
                "pcd_evaluate"};
   app.set_version_flag ("--version", std::string ("pcd_evaluate (arcfilter) ") + ARCFILTER_VERSION);
-  app.add_option ("--raw", raw_dir, "Labelled input sequence (PCD directory or list)")->required ();
+  app.add_option ("--raw", raw_dir, "Labelled input sequence (PCD directory or list, or a ROS 1 bag)")->required ();
+  std::string bag_topic, world_frame;
+  app.add_option ("--topic", bag_topic, "A .bag --raw: the PointCloud2 topic (default: the bag's only one)");
+  app.add_option ("--world-frame", world_frame, "A .bag --raw: the tf frame of the poses (default: the root of the tf tree)");
   app.add_option ("--filtered", filtered_dir, "pcd_filter --output-dir of that sequence")->required ();
   app.add_option ("--resolution", resolution, "Voxel size, m (r_octree)")->check (arcfilter_apps::Positive ())->capture_default_str ();
   app.add_option ("--map", map_path, "Also score this OctoMap (.bt or .ot) at voxel level");
@@ -43,7 +47,28 @@ main (int argc, char **argv)
 
   try
   {
-    const auto raw_files = arcfilter::SequenceReader::listInputs ({raw_dir});
+    // The raw scans: PCD files, or the clouds of a bag (named NNNNNN.pcd, as pcd_filter writes them).
+    const bool bag = arcfilter::RosBagSource::isBag (raw_dir);
+    if (!bag && (!bag_topic.empty () || !world_frame.empty ()))
+      throw std::runtime_error (std::string (bag_topic.empty () ? "--world-frame" : "--topic") + " is for a .bag --raw");
+    std::shared_ptr<arcfilter::SequenceReader> raw_reader;
+    if (bag)
+    {
+#ifdef ARCFILTER_HAS_ROS
+      arcfilter::RosBagSource::Options o;
+      o.topic = bag_topic;
+      o.world_frame = world_frame;
+      o.points_in_world = frame == "world";
+      raw_reader = std::make_shared<arcfilter::SequenceReader> (std::make_shared<arcfilter::RosBagSource> (raw_dir, o));
+#else
+      throw arcfilter::InputError (raw_dir, "reading a ROS bag needs arcfilter built with ROS 1 "
+                                            "(scripts/install_deps.sh installs it; then rebuild)");
+#endif
+    }
+    else
+      raw_reader = std::make_shared<arcfilter::SequenceReader> (arcfilter::SequenceReader::listInputs ({raw_dir}));
+    const auto raw_files = raw_reader->files ();
+    std::string raw_buffer;
     std::map<std::string, std::filesystem::path> filtered;
     for (const auto &f : arcfilter::SequenceReader::listInputs ({filtered_dir}))
       filtered[f.filename ().string ()] = f;
@@ -76,7 +101,7 @@ main (int argc, char **argv)
     else if (!raw_files.empty ())
     {
       arcfilter::Scan first;
-      arcfilter::SequenceReader::readFile (raw_files.front (), first);
+      raw_reader->read (0, first, raw_buffer);
       if (!poses.empty ())
         first.pose = poses.front ();
       origin = arcfilter::localOrigin (first, frame == "world");
@@ -91,7 +116,7 @@ main (int argc, char **argv)
       if (it == filtered.end ())
         throw arcfilter::InputError (std::filesystem::path (filtered_dir) / raw_files[i].filename (),
                                      "missing: every raw scan needs its filtered counterpart");
-      arcfilter::SequenceReader::readFile (raw_files[i], raw);
+      raw_reader->read (i, raw, raw_buffer);
       arcfilter::SequenceReader::readFile (it->second, kept);
       any_label = any_label || raw.has_label;
       if (!poses.empty ())

@@ -46,8 +46,9 @@ if(TARGET arcfilter_ros AND TARGET pcd_filter)
   target_include_directories(test_ros_bag SYSTEM PRIVATE ${rosbag_INCLUDE_DIRS} ${tf2_msgs_INCLUDE_DIRS}
                              ${sensor_msgs_INCLUDE_DIRS})
   target_link_libraries(test_ros_bag PRIVATE arcfilter::ros ${rosbag_LIBRARIES} nlohmann_json::nlohmann_json)
-  target_compile_definitions(test_ros_bag PRIVATE PCD_FILTER_EXE="$<TARGET_FILE:pcd_filter>")
-  add_dependencies(test_ros_bag pcd_filter)
+  target_compile_definitions(test_ros_bag PRIVATE PCD_FILTER_EXE="$<TARGET_FILE:pcd_filter>"
+                             PCD_EVALUATE_EXE="$<TARGET_FILE:pcd_evaluate>")
+  add_dependencies(test_ros_bag pcd_filter pcd_evaluate)
 endif()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_simulation.cpp)

@@ -216,6 +216,14 @@ TEST (RosBagSource, PcdFilterOnABagKeepsWhatItKeepsOnTheSamePcdFiles)
       }
       EXPECT_EQ (slurp (a.string () + ".bt"), slurp (b.string () + ".bt"));
     }
+  // pcd_evaluate reads the labels of the bag's clouds as it reads them from the PCD files.
+  const auto eb = fx.runExe (PCD_EVALUATE_EXE, "--raw " + (fx.dir / "flight.bag").string () + " --filtered " +
+                                                   (fx.dir / "bag_ratf1").string () + " --json");
+  const auto ep = fx.runExe (PCD_EVALUATE_EXE, "--raw " + (fx.dir / "pcd").string () + " --filtered " +
+                                                   (fx.dir / "pcd_ratf1").string () + " --json");
+  ASSERT_EQ (eb.rc, 0) << eb.err;
+  EXPECT_EQ (eb.out, ep.out);
+  EXPECT_NE (eb.out.find ("\"point\""), std::string::npos);
   // A bag run reruns from its metrics too.
   const fs::path a = fx.dir / "bag_ratf1", c = fx.dir / "rerun";
   const auto r = fx.run ("-q --config " + a.string () + ".json --output-dir " + c.string ());
