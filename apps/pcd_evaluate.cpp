@@ -31,9 +31,10 @@ main (int argc, char **argv)
                "pcd_evaluate"};
   app.set_version_flag ("--version", std::string ("pcd_evaluate (arcfilter) ") + ARCFILTER_VERSION);
   app.add_option ("--raw", raw_dir, "Labelled input sequence (PCD directory or list, or a ROS 1 bag)")->required ();
-  std::string bag_topic, world_frame;
+  std::string bag_topic, world_frame, odom_topic;
   app.add_option ("--topic", bag_topic, "A .bag --raw: the PointCloud2 topic (default: the bag's only one)");
   app.add_option ("--world-frame", world_frame, "A .bag --raw: the tf frame of the poses (default: the root of the tf tree)");
+  app.add_option ("--odom-topic", odom_topic, "A .bag --raw: take the poses from this nav_msgs/Odometry topic, as pcd_filter --odom-topic");
   app.add_option ("--filtered", filtered_dir, "pcd_filter --output-dir of that sequence")->required ();
   app.add_option ("--resolution", resolution, "Voxel size, m (r_octree)")->check (arcfilter_apps::Positive ())->capture_default_str ();
   app.add_option ("--map", map_path, "Also score this OctoMap (.bt or .ot) at voxel level");
@@ -49,8 +50,9 @@ main (int argc, char **argv)
   {
     // The raw scans: PCD files, or the clouds of a bag (named NNNNNN.pcd, as pcd_filter writes them).
     const bool bag = arcfilter::RosBagSource::isBag (raw_dir);
-    if (!bag && (!bag_topic.empty () || !world_frame.empty ()))
-      throw std::runtime_error (std::string (bag_topic.empty () ? "--world-frame" : "--topic") + " is for a .bag --raw");
+    if (!bag && (!bag_topic.empty () || !world_frame.empty () || !odom_topic.empty ()))
+      throw std::runtime_error (std::string (!bag_topic.empty () ? "--topic" : !world_frame.empty () ? "--world-frame" : "--odom-topic") +
+                                " is for a .bag --raw");
     std::shared_ptr<arcfilter::SequenceReader> raw_reader;
     if (bag)
     {
@@ -58,6 +60,7 @@ main (int argc, char **argv)
       arcfilter::RosBagSource::Options o;
       o.topic = bag_topic;
       o.world_frame = world_frame;
+      o.odom_topic = odom_topic;
       o.points_in_world = frame == "world";
       raw_reader = std::make_shared<arcfilter::SequenceReader> (std::make_shared<arcfilter::RosBagSource> (raw_dir, o));
 #else

@@ -281,9 +281,10 @@ main (int argc, char **argv)
   app.add_option ("--prob-miss", cfg.prob_miss, "OctoMap miss probability")->check (arcfilter_apps::Within (0.0, 0.5, true, true))->capture_default_str ();
   app.add_option ("--clamp-min", cfg.clamp_min, "OctoMap lower clamping threshold")->check (arcfilter_apps::Within (0.0, 1.0, true, true))->capture_default_str ();
   app.add_option ("--clamp-max", cfg.clamp_max, "OctoMap upper clamping threshold")->check (arcfilter_apps::Within (0.0, 1.0, true, true))->capture_default_str ();
-  std::string bag_topic, world_frame, output_bag, removed_topic;
+  std::string bag_topic, world_frame, output_bag, removed_topic, odom_topic;
   app.add_option ("--topic", bag_topic, "A .bag input: the PointCloud2 topic (default: the bag's only one)");
   app.add_option ("--world-frame", world_frame, "A .bag input: the tf frame poses are looked up in (default: the root of the tf tree above the clouds' frame)");
+  app.add_option ("--odom-topic", odom_topic, "A .bag input: take the poses from this nav_msgs/Odometry topic (joined to the clouds' frame by /tf_static) instead of /tf");
   app.add_option ("--output-bag", output_bag, "A .bag input: a copy of it (every message, in time order) in which each cloud of --topic holds only its kept points");
   app.add_option ("--removed-topic", removed_topic, "With --output-bag: also write each cloud's removed points on this topic");
   app.add_option ("--frame", frame, "Frame of the points: sensor (transformed by the pose) or world")
@@ -447,6 +448,10 @@ main (int argc, char **argv)
       throw std::runtime_error ("--topic is for a .bag input");
     if (!bag_input && !world_frame.empty ())
       throw std::runtime_error ("--world-frame is for a .bag input");
+    if (!bag_input && !odom_topic.empty ())
+      throw std::runtime_error ("--odom-topic is for a .bag input");
+    if (bag_input && frame == "world" && !odom_topic.empty ())
+      throw std::runtime_error ("--odom-topic does nothing with --frame world: no pose is looked up");
     if (!bag_input && !output_bag.empty ())
       throw std::runtime_error ("--output-bag is for a .bag input");
     if (!removed_topic.empty () && output_bag.empty ())
@@ -464,6 +469,7 @@ main (int argc, char **argv)
       arcfilter::RosBagSource::Options o;
       o.topic = bag_topic;
       o.world_frame = world_frame;
+      o.odom_topic = odom_topic;
       o.points_in_world = frame == "world";
       bag_source = std::make_shared<arcfilter::RosBagSource> (inputs.front (), o);
       return arcfilter::SequenceReader (bag_source, scan_rate);

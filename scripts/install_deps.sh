@@ -10,7 +10,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   xvfb xauth libgl1-mesa-dri
   clang libclang-rt-14-dev
-  catkin librosbag-dev libtf2-dev libtf2-msgs-dev libsensor-msgs-dev
+  catkin librosbag-dev libtf2-dev libtf2-msgs-dev libsensor-msgs-dev libnav-msgs-dev
 )
 
 missing=()

@@ -44,7 +44,7 @@ endif()
 if(TARGET arcfilter_ros AND TARGET pcd_filter)
   arcfilter_add_test(test_ros_bag test_ros_bag.cpp)
   target_include_directories(test_ros_bag SYSTEM PRIVATE ${rosbag_INCLUDE_DIRS} ${tf2_msgs_INCLUDE_DIRS}
-                             ${sensor_msgs_INCLUDE_DIRS})
+                             ${sensor_msgs_INCLUDE_DIRS} ${nav_msgs_INCLUDE_DIRS})
   target_link_libraries(test_ros_bag PRIVATE arcfilter::ros ${rosbag_LIBRARIES} nlohmann_json::nlohmann_json)
   target_compile_definitions(test_ros_bag PRIVATE PCD_FILTER_EXE="$<TARGET_FILE:pcd_filter>"
                              PCD_EVALUATE_EXE="$<TARGET_FILE:pcd_evaluate>")

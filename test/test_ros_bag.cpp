@@ -6,6 +6,7 @@
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <nav_msgs/Odometry.h>
 #include <tf2_msgs/TFMessage.h>
 
 #include <cmath>
@@ -68,7 +69,7 @@ namespace
     * padding; tf world -> body at 50 Hz (not in step with the clouds), body -> sensor static.
     * \a tf false leaves the transforms out; \a second_topic adds another cloud topic. */
   void
-  writeBag (const fs::path &file, int scans, bool tf = true, bool second_topic = false)
+  writeBag (const fs::path &file, int scans, bool tf = true, bool second_topic = false, bool odometry = false)
   {
     rosbag::Bag bag (file.string (), rosbag::bagmode::Write);
     std::mt19937 rng (3);
@@ -91,6 +92,24 @@ namespace
         tf2_msgs::TFMessage m;
         m.transforms.push_back (transform ("world", "body", t + 0.007, bodyPose (t + 0.007)));
         bag.write ("/tf", ros::Time (t + 0.007), m);
+      }
+    }
+    if (odometry)  // a LIO's output instead of /tf: odom -> body at 20 Hz, body -> sensor static
+    {
+      tf2_msgs::TFMessage st;
+      st.transforms.push_back (transform ("body", "sensor", kT0 - 1.0, mount ()));
+      bag.write ("/tf_static", ros::Time (kT0 - 1.0), st);
+      for (double t = kT0 - 0.5; t < kT0 + 0.1 * scans + 0.5; t += 0.05)
+      {
+        const auto tr = transform ("world", "body", t + 0.013, bodyPose (t + 0.013));
+        nav_msgs::Odometry o;
+        o.header = tr.header;
+        o.child_frame_id = "body";
+        o.pose.pose.position.x = tr.transform.translation.x;
+        o.pose.pose.position.y = tr.transform.translation.y;
+        o.pose.pose.position.z = tr.transform.translation.z;
+        o.pose.pose.orientation = tr.transform.rotation;
+        bag.write ("/odom", ros::Time (t + 0.013), o);
       }
     }
     for (int s = 0; s < scans; ++s)
@@ -343,4 +362,32 @@ TEST (RosBagWriter, OutputBagIsTheInputWithEachCloudFiltered)
   const auto bad = fx.run ((fx.dir / "out").string () + " -q --output-bag " + (fx.dir / "x.bag").string ());
   EXPECT_EQ (bad.rc, 1);
   EXPECT_NE (bad.err.find ("--output-bag is for a .bag input"), std::string::npos) << bad.err;
+}
+
+TEST (RosBagSource, OdometryGivesThePosesWhenAsked)
+{
+  Fixture fx;
+  writeBag (fx.dir / "odom.bag", 8, false, false, true);
+  arcfilter::RosBagSource::Options o;
+  o.odom_topic = "/odom";
+  arcfilter::RosBagSource source (fx.dir / "odom.bag", o);
+  EXPECT_EQ (source.worldFrame (), "world");
+  for (std::size_t i = 0; i < source.size (); ++i)
+  {
+    arcfilter::Scan scan;
+    source.read (i, scan);
+    const Eigen::Isometry3d truth = bodyPose (kT0 + 0.1 * static_cast<double> (i)) * mount ();
+    EXPECT_LT ((scan.pose.t - truth.translation ()).norm (), 1e-9) << i;
+    EXPECT_LT (scan.pose.q.angularDistance (Eigen::Quaterniond (truth.linear ())), 1e-9) << i;
+  }
+  auto r = fx.run ((fx.dir / "odom.bag").string () + " -q --odom-topic /odom --metrics " + (fx.dir / "m.json").string ());
+  EXPECT_EQ (r.rc, 0) << r.err;
+  EXPECT_EQ (loadJson (fx.dir / "m.json")["scans"].get<int> (), 8);
+  r = fx.run ((fx.dir / "odom.bag").string () + " -q --odom-topic /velodyne_points");
+  EXPECT_EQ (r.rc, 1);
+  EXPECT_NE (r.err.find ("--odom-topic /velodyne_points holds sensor_msgs/PointCloud2, not nav_msgs/Odometry"),
+             std::string::npos) << r.err;
+  r = fx.run ((fx.dir / "odom.bag").string () + " -q --odom-topic /nothing");
+  EXPECT_EQ (r.rc, 1);
+  EXPECT_NE (r.err.find ("--odom-topic /nothing: no nav_msgs/Odometry message in the bag"), std::string::npos) << r.err;
 }

@@ -5,6 +5,7 @@
 #include <sensor_msgs/PointCloud2.h>
 #include <tf2/buffer_core.h>
 #include <tf2/exceptions.h>
+#include <nav_msgs/Odometry.h>
 #include <tf2_msgs/TFMessage.h>
 
 #include <cstdio>
@@ -55,6 +56,8 @@ namespace arcfilter
         if (c->datatype == "sensor_msgs/PointCloud2")
           cloud_topics.insert (c->topic);
         have_tf = have_tf || ((c->topic == "/tf" || c->topic == "/tf_static") && c->datatype == "tf2_msgs/TFMessage");
+        if (c->topic == d.options.odom_topic && c->datatype != "nav_msgs/Odometry")
+          throw InputError (bag, "--odom-topic " + c->topic + " holds " + c->datatype + ", not nav_msgs/Odometry");
       }
       if (d.options.topic.empty ())
       {
@@ -77,7 +80,34 @@ namespace arcfilter
         throw InputError (bag, "has no PointCloud2 topic " + d.options.topic +
                                    (list.empty () ? std::string (" (it has none)") : " (it has " + list + ")"));
       }
-      if (!d.options.points_in_world)
+      if (!d.options.points_in_world && !d.options.odom_topic.empty ())
+      {
+        // Odometry poses enter tf2 as the transforms they are, so they are interpolated and
+        // chained to the clouds' frame (by /tf_static) as tf poses are.
+        bool any = false;
+        rosbag::View odom (d.bag, rosbag::TopicQuery (d.options.odom_topic));
+        for (const rosbag::MessageInstance &m : odom)
+          if (const auto o = m.instantiate<nav_msgs::Odometry> ())
+          {
+            geometry_msgs::TransformStamped t;
+            t.header = o->header;
+            t.child_frame_id = o->child_frame_id;
+            t.transform.translation.x = o->pose.pose.position.x;
+            t.transform.translation.y = o->pose.pose.position.y;
+            t.transform.translation.z = o->pose.pose.position.z;
+            t.transform.rotation = o->pose.pose.orientation;
+            d.tf.setTransform (t, "odometry", false);
+            any = true;
+          }
+        if (!any)
+          throw InputError (bag, "--odom-topic " + d.options.odom_topic + ": no nav_msgs/Odometry message in the bag");
+        rosbag::View statics (d.bag, rosbag::TopicQuery (std::vector<std::string>{"/tf_static"}));
+        for (const rosbag::MessageInstance &m : statics)
+          if (const auto msg = m.instantiate<tf2_msgs::TFMessage> ())
+            for (const auto &t : msg->transforms)
+              d.tf.setTransform (t, "bag", true);
+      }
+      else if (!d.options.points_in_world)
       {
         if (!have_tf)
           throw InputError (bag, "has no /tf or /tf_static to place the clouds: record the transforms, or give "

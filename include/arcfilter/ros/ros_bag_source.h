@@ -30,6 +30,9 @@ namespace arcfilter
         std::string topic;             ///< the cloud topic; empty: the bag's only PointCloud2 topic
         std::string world_frame;       ///< empty: the root of the tf tree above the clouds' frame
         bool points_in_world = false;  ///< the clouds are in the world frame: no tf needed
+        /// nav_msgs/Odometry topic giving the poses instead of /tf: each message is the transform
+        /// header.frame_id -> child_frame_id, joined to the clouds' frame by /tf_static if needed.
+        std::string odom_topic;
       };
 
       RosBagSource (const std::filesystem::path &bag, const Options &options);
