@@ -13,6 +13,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "bag_input.h"
 #include "cli.h"
 #include <octomap/OcTree.h>
 
@@ -55,19 +56,8 @@ main (int argc, char **argv)
                                 " is for a .bag --raw");
     std::shared_ptr<arcfilter::SequenceReader> raw_reader;
     if (bag)
-    {
-#ifdef ARCFILTER_HAS_ROS
-      arcfilter::RosBagSource::Options o;
-      o.topic = bag_topic;
-      o.world_frame = world_frame;
-      o.odom_topic = odom_topic;
-      o.points_in_world = frame == "world";
-      raw_reader = std::make_shared<arcfilter::SequenceReader> (std::make_shared<arcfilter::RosBagSource> (raw_dir, o));
-#else
-      throw arcfilter::InputError (raw_dir, "reading a ROS bag needs arcfilter built with ROS 1 "
-                                            "(scripts/install_deps.sh installs it; then rebuild)");
-#endif
-    }
+      raw_reader = std::make_shared<arcfilter::SequenceReader> (
+        arcfilter_apps::openBag (raw_dir, {bag_topic, world_frame, frame == "world", odom_topic}));
     else
       raw_reader = std::make_shared<arcfilter::SequenceReader> (arcfilter::SequenceReader::listInputs ({raw_dir}));
     const auto raw_files = raw_reader->files ();

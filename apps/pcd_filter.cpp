@@ -26,6 +26,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "bag_input.h"
 #include "cli.h"
 #include <pcl/console/print.h>
 
@@ -458,25 +459,15 @@ main (int argc, char **argv)
       throw std::runtime_error ("--removed-topic needs --output-bag");
     if (bag_input && frame == "world" && !world_frame.empty ())
       throw std::runtime_error ("--world-frame does nothing with --frame world: no transform is looked up");
-#ifdef ARCFILTER_HAS_ROS
     std::shared_ptr<arcfilter::RosBagSource> bag_source;
+#ifdef ARCFILTER_HAS_ROS
     std::unique_ptr<arcfilter::RosBagWriter> bag_writer;
 #endif
     auto openInputs = [&] () {
       if (!bag_input)
         return arcfilter::SequenceReader (arcfilter::SequenceReader::listInputs (inputs), scan_rate);
-#ifdef ARCFILTER_HAS_ROS
-      arcfilter::RosBagSource::Options o;
-      o.topic = bag_topic;
-      o.world_frame = world_frame;
-      o.odom_topic = odom_topic;
-      o.points_in_world = frame == "world";
-      bag_source = std::make_shared<arcfilter::RosBagSource> (inputs.front (), o);
+      bag_source = arcfilter_apps::openBag (inputs.front (), {bag_topic, world_frame, frame == "world", odom_topic});
       return arcfilter::SequenceReader (bag_source, scan_rate);
-#else
-      throw arcfilter::InputError (inputs.front (), "reading a ROS bag needs arcfilter built with ROS 1 "
-                                                    "(scripts/install_deps.sh installs it; then rebuild)");
-#endif
     };
     arcfilter::SequenceReader reader = openInputs ();
     // Before hours of work, and before anything is written: no output may destroy an input or
