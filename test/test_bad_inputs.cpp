@@ -424,8 +424,12 @@ namespace
                     EXPECT_EQ (pcl::io::loadPCDFile ((fx.dir / "out" / "0.pcd").string (), c), 0);
                     EXPECT_EQ (c.size (), 400u);
                     for (const auto &e : fs::directory_iterator (fx.dir / "out"))
+                    {
                       if (e.path ().filename () != ".arcfilter-manifest.json" && e.path ().filename () != ".arcfilter.lock")
+                      {
                         EXPECT_EQ (e.path ().filename (), "0.pcd") << "left behind: " << e.path ();
+                      }
+                    }
                     mapAndMetricsValid (fx, 1);
                   }});
     v.push_back ({"empty_directory", [=] (const Fixture &fx) {

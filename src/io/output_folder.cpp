@@ -78,7 +78,7 @@ namespace arcfilter
 
   OutputFolder::OutputFolder (const fs::path &dir, const std::string &what, const std::string &tool, bool overwrite,
                               const std::vector<fs::path> &names, const std::vector<fs::path> &inputs)
-    : dir_ (dir), what_ (what), tool_ (tool), names_ (names)
+    : dir_ (dir), tool_ (tool), names_ (names)
   {
     const std::string shown = dir.string () + " (" + what + ")";
     std::error_code ec;

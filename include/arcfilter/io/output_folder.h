@@ -52,7 +52,7 @@ namespace arcfilter
       void writeManifest (const std::string &status, const std::vector<std::filesystem::path> &files) const;
 
       std::filesystem::path dir_;
-      std::string what_, tool_;
+      std::string tool_;
       std::vector<std::filesystem::path> names_;
       int lock_fd_ = -1;
   };
