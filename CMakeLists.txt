@@ -19,7 +19,7 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(PCL 1.10 REQUIRED COMPONENTS common io search kdtree filters)
+find_package(PCL 1.10 REQUIRED COMPONENTS common io search kdtree filters registration)
 find_package(octomap 1.9 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 # The PCD reader's binary_compressed blocks. Debian's liblzf-dev ships this config and its
@@ -60,6 +60,7 @@ add_library(arcfilter
   src/pipeline/run_metrics.cpp
   src/pipeline/ordered_executor.cpp
   src/pipeline/pipeline.cpp
+  src/pipeline/registration_check.cpp
   src/evaluation/evaluation.cpp
 )
 add_library(arcfilter::arcfilter ALIAS arcfilter)
@@ -85,7 +86,7 @@ target_include_directories(arcfilter SYSTEM PUBLIC ${PCL_INCLUDE_DIRS} ${OCTOMAP
 target_compile_definitions(arcfilter PUBLIC ${PCL_DEFINITIONS})
 # No pcl_io: the library reads and writes PCD itself. Tests and tools that use pcl::io link it.
 target_link_libraries(arcfilter PUBLIC
-  pcl_common pcl_search pcl_kdtree pcl_filters FLANN::FLANN octomap octomath Eigen3::Eigen)
+  pcl_common pcl_search pcl_kdtree pcl_filters pcl_registration FLANN::FLANN octomap octomath Eigen3::Eigen)
 target_link_libraries(arcfilter PRIVATE nlohmann_json::nlohmann_json liblzf::liblzf)
 target_compile_features(arcfilter PUBLIC cxx_std_17)
 set_target_properties(arcfilter PROPERTIES

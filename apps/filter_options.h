@@ -89,7 +89,7 @@ namespace arcfilter_apps
     app.add_option ("--buffer-scans", f.buffer_scans, "Scans M in the transient buffer; the map is updated every M scans")
       ->check (CLI::Range (1, 1000))->capture_default_str ();
     app.add_flag ("--batch", f.batch, "The paper's schedule: judge the buffer M scans at a time, then release it");
-    app.add_flag ("--independent-scans", f.independent_scans, "Judge each scan on its own, with no memory of earlier scans (ratf, tprf): for frames whose poses do not register them, such as identity poses on a moving vehicle; --buffer-scans 1 does the same");
+    app.add_flag ("--independent-scans", f.independent_scans, "Judge each scan on its own, with no memory of earlier scans (ratf, tprf): for frames whose poses do not register them, such as identity poses on a moving vehicle (pcd_filter finds those by itself); --buffer-scans 1 does the same");
     app.add_option ("--intensity-threshold", f.intensity_threshold, "LIOR intensity threshold")->capture_default_str ();
     app.add_flag ("--lior-range-threshold", f.lior_range_threshold, "LIOR: threshold falls as 1/R^2 with range (see lior.h)");
     app.add_option ("--octree-resolution", cfg.octree_resolution, "Map voxel size r_octree, m")

@@ -213,6 +213,8 @@ main (int argc, char **argv)
   auto &f = cfg.filter;
   arcfilter_apps::FilterOptionLists filter_lists;
   arcfilter_apps::addFilterOptions (app, cfg, filter_lists);
+  app.add_flag ("--registered", f.registered, "Trust poses that never change (ratf, tprf): by default a sequence whose poses are all the same while its scenes move (identity poses from a moving vehicle) is found from its first scans, said in one line, and judged scan by scan; --registered keeps the memory, as for a sensor that did not move")
+    ->excludes ("--independent-scans");
   std::string bag_topic, world_frame, output_bag, removed_topic, odom_topic;
   app.add_option ("--topic", bag_topic, "A .bag input: the PointCloud2 topic (default: the bag's only one)");
   app.add_option ("--world-frame", world_frame, "A .bag input: the tf frame poses are looked up in (default: the root of the tf tree above the clouds' frame)");
@@ -275,6 +277,10 @@ main (int argc, char **argv)
     const std::string refused = arcfilter_apps::finishFilterOptions (app, cfg, filter_lists);
     if (!refused.empty ())
       return arcfilter_apps::usageError (app, refused);
+    if (f.registered && f.type != "ratf" && f.type != "tprf")
+      return arcfilter_apps::usageError (app, "--registered does nothing with --filter " + f.type + " (it is for ratf, tprf)");
+    if (f.registered && f.buffer_scans <= 1)
+      return arcfilter_apps::usageError (app, "--registered does nothing with --buffer-scans 1 (each scan is judged on its own)");
   }
 
   // PCL prints its own multi-line diagnostics; ours are one line each.

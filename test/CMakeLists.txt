@@ -131,3 +131,4 @@ if(Python3_Interpreter_FOUND AND TARGET pcd_simulate AND TARGET pcd_filter AND T
             -P ${CMAKE_CURRENT_SOURCE_DIR}/test_reproduce.cmake)
   set_tests_properties(reproduce_paper.tiny PROPERTIES TIMEOUT 90)
 endif()
+arcfilter_add_test(test_registration_check test_registration_check.cpp)

@@ -1006,3 +1006,108 @@ TEST (PcdFilter, IndependentScansAreEachFilteredAsARunOfTheirOwn)
   EXPECT_EQ (r.rc, 2);
   EXPECT_NE (r.err.find ("--independent-scans does nothing with --filter ror (it is for ratf, tprf)"), std::string::npos) << r.err;
 }
+
+// A drone that sits on its pad for a second and then climbs, its poses all identity: the run finds
+// the motion, says so once, and judges the scans from then on each on its own; the pad's scans,
+// and a run of them alone (a sensor that never moved), keep the memory.
+TEST (PcdFilter, ConstantPosesOnAMovingSensorTurnTheMemoryOffAndAStillSensorKeepsIt)
+{
+  Fixture fx;
+  const fs::path in = fx.dir / "in";
+  auto r = fx.runExe (PCD_SIMULATE_EXE, "--scans 30 -q -o " + in.string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  std::vector<fs::path> scans;
+  for (const auto &e : fs::directory_iterator (in))
+    if (e.path ().extension () == ".pcd")
+      scans.push_back (e.path ());
+  std::sort (scans.begin (), scans.end ());
+  ASSERT_EQ (scans.size (), 30u);
+  // The first scan whose true pose differs from the pad's (the simulator's VIEWPOINTs are the truth).
+  std::size_t moves = 0;
+  {
+    arcfilter::Scan first, s;
+    arcfilter::SequenceReader::readFile (scans[0], first);
+    for (moves = 1; moves < scans.size (); ++moves)
+    {
+      arcfilter::SequenceReader::readFile (scans[moves], s);
+      if ((s.pose.t - first.pose.t).norm () > 1e-3)
+        break;
+    }
+  }
+  ASSERT_GT (moves, 5u);
+  ASSERT_LT (moves, 20u);
+  const fs::path identity = fx.dir / "identity.tum", one = fx.dir / "one.tum";
+  {
+    std::ofstream f (identity), g (one);
+    for (std::size_t i = 0; i < scans.size (); ++i)
+      f << i * 0.1 << " 0 0 0 0 0 0 1\n";
+    g << "0 0 0 0 0 0 0 1\n";
+  }
+  r = fx.run (in.string () + " -q --poses " + identity.string () + " --output-dir " + (fx.dir / "auto").string () +
+              " --metrics " + (fx.dir / "auto.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  const std::string said = "have the same pose but their scenes lie";
+  ASSERT_NE (r.err.find (said), std::string::npos) << r.err;
+  EXPECT_EQ (r.err.find (said), r.err.rfind (said)) << r.err;  // once
+  EXPECT_EQ (std::count (r.err.begin (), r.err.end (), '\n'), 1) << r.err;
+  const auto j = loadJson (fx.dir / "auto.json");
+  EXPECT_EQ (j["registration"]["check"], "unregistered");
+  const std::size_t off = j["registration"]["memory_off_from_scan"].get<std::size_t> ();
+  // Found at the first check after the climb starts: checks at P = 5 (ratf's 0.5 s), 10, 20, ...
+  EXPECT_GE (off, moves);
+  EXPECT_LE (off, 2 * moves);
+  EXPECT_FALSE (j["filter"]["temporal_memory"].get<bool> ());
+
+  r = fx.run (in.string () + " -q --registered --poses " + identity.string () + " --output-dir " +
+              (fx.dir / "kept").string () + " --metrics " + (fx.dir / "kept.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_EQ (r.err, "");
+  EXPECT_EQ (loadJson (fx.dir / "kept.json")["registration"]["check"], "off (--registered)");
+  int differ = 0;
+  for (std::size_t i = 0; i < scans.size (); ++i)
+  {
+    const auto name = scans[i].filename ();
+    const std::string a = slurp (fx.dir / "auto" / name);
+    if (i < off)  // judged with the memory, as --registered judges them
+      EXPECT_EQ (a, slurp (fx.dir / "kept" / name)) << name;
+    else
+    {
+      // judged as a run of that scan alone
+      const fs::path alone = fx.dir / ("alone_" + name.stem ().string ());
+      r = fx.run (scans[i].string () + " -q --poses " + one.string () + " --output-dir " + alone.string ());
+      ASSERT_EQ (r.rc, 0) << r.err;
+      EXPECT_EQ (a, slurp (alone / name)) << name;
+      differ += a != slurp (fx.dir / "kept" / name);
+    }
+  }
+  EXPECT_GT (differ, 0);
+
+  // The pad's scans alone: a still sensor keeps its memory, as --registered would.
+  const fs::path list = fx.dir / "pad.txt";
+  {
+    std::ofstream f (list);
+    for (std::size_t i = 0; i < moves; ++i)
+      f << scans[i].string () << "\n";
+  }
+  r = fx.run ("@" + list.string () + " -q --output-dir " + (fx.dir / "pad").string () + " --metrics " +
+              (fx.dir / "pad.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_EQ (r.err, "");
+  const auto p = loadJson (fx.dir / "pad.json");
+  EXPECT_EQ (p["registration"]["check"], "registered");
+  EXPECT_LT (p["registration"]["displacement_m"].get<double> (), 0.05);
+  EXPECT_TRUE (p["filter"]["temporal_memory"].get<bool> ());
+  r = fx.run ("@" + list.string () + " -q --independent-scans --output-dir " + (fx.dir / "pad_alone").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  int pad_differ = 0;
+  for (std::size_t i = 0; i < moves; ++i)
+    pad_differ += slurp (fx.dir / "pad" / scans[i].filename ()) != slurp (fx.dir / "pad_alone" / scans[i].filename ());
+  EXPECT_GT (pad_differ, 0);
+
+  for (const std::string bad : {"--registered --independent-scans", "--registered --filter ror", "--registered --buffer-scans 1"})
+  {
+    r = fx.run (in.string () + " -q " + bad);
+    EXPECT_EQ (r.rc, 2) << bad;
+    EXPECT_NE (r.err.find ("--registered"), std::string::npos) << r.err;
+  }
+}

@@ -9,6 +9,7 @@
 #include <arcfilter/pipeline/pipeline.h>
 #include <arcfilter/filters/range_aware_temporal_filter.h>
 #include <arcfilter/filters/ror.h>
+#include <arcfilter/pipeline/registration_check.h>
 #include <arcfilter/pipeline/run_metrics.h>
 #include <arcfilter/io/scan_prefetcher.h>
 #include <arcfilter/pipeline/stage_timer.h>
@@ -26,6 +27,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <sys/resource.h>
@@ -50,6 +52,36 @@ namespace arcfilter
       return std::chrono::duration<double, std::milli> (b - a).count ();
     }
 
+    // Scans back that a filter's decisions draw on: ratf's persistence span, TPRF's buffer; 0 for
+    // a filter without memory.
+    std::size_t
+    memorySpan (const FilterConfig &c)
+    {
+      if (c.independent_scans || c.buffer_scans <= 1)
+        return 0;
+      if (c.type == "ratf")
+        return static_cast<std::size_t> (std::max (1.0, std::ceil (c.ratf_tau_persist * c.scan_rate - 1e-9)));
+      if (c.type == "tprf")
+        return c.buffer_scans - 1;
+      return 0;
+    }
+
+    std::string
+    registrationWarning (const RegistrationCheck &r, const SequenceReader &reader, const std::string &filter)
+    {
+      char what[256];
+      if (r.motion.displacement_m > r.tolerance_m)
+        std::snprintf (what, sizeof what, "their scenes lie %.2f m apart (%s's memory tolerates %.2f m at their median range of %.0f m)",
+                       r.motion.displacement_m, filter.c_str (), r.tolerance_m, r.motion.median_range_m);
+      else
+        std::snprintf (what, sizeof what, "they share only %.0f %% of their points", 100.0 * r.motion.overlap);
+      const auto file = [&reader] (std::size_t i) { return reader.files ()[i].filename ().string (); };
+      return file (r.first) + " and " + file (r.last) + " have the same pose but " + what +
+             ": the sensor moved and the poses do not say so; " +
+             (r.memory_off_from > 0 ? "from " + file (r.memory_off_from) + " on, " : std::string ()) +
+             "each scan is judged on its own, as with --independent-scans "
+             "(give the sensor's poses to keep the memory, or --registered if it did not move)";
+    }
   }
 
   std::unique_ptr<OctoMapBatchSink>
@@ -105,6 +137,68 @@ namespace arcfilter
     if (prefetch)
       filter_cfg.threads -= 1;
     auto filter = makeFilter (filter_cfg);
+
+    // The local frame, from the first scan that reads (a bad one is reported when its turn comes).
+    Eigen::Vector3d origin = Eigen::Vector3d::Zero ();
+    if (cfg.origin)
+      origin = *cfg.origin;
+    else
+    {
+      Scan first;
+      std::string bytes;
+      for (std::size_t i = reader.position (); i < reader.size (); ++i)
+        try
+        {
+          reader.read (i, first, bytes);
+          origin = localOrigin (first, cfg.world_frame);
+          // No LiDAR reaches 5 km: a pose that far from its own points (a zero VIEWPOINT on
+          // georeferenced points) would make every range, and every range-aware rule, wrong.
+          if (cfg.world_frame && warn)
+          {
+            pcl::PointCloud<PointXYZIL> local;
+            toWorldFrame (first, true, local, origin);
+            for (const auto &p : local)
+              if (std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z))
+              {
+                const double d = (p.getVector3fMap () - local.sensor_origin_.head<3> ()).cast<double> ().norm ();
+                if (d > 5000.0)
+                {
+                  char km[32];
+                  std::snprintf (km, sizeof km, "%.0f", d / 1000.0);
+                  warn (first.path.string () + ": its sensor pose is " + km + " km from its points (--frame world): ranges "
+                        "are measured from the pose, so give the sensor's poses (VIEWPOINT or --poses)");
+                }
+                break;
+              }
+          }
+          break;
+        }
+        catch (const InputError &)
+        {
+        }
+    }
+    for (int a = 0; a < 3; ++a)
+      m.origin[a] = origin[a];
+    // A filter that remembers earlier scans needs them in one frame. Poses that never change while
+    // the scene moves (identity poses from a moving vehicle) would have it match each scan against
+    // structure that has since moved on: such scans are judged each on their own.
+    const std::size_t span = memorySpan (cfg.filter);
+    if (!cfg.filter.registered && span > 0)
+      {
+        auto *memory_ratf = dynamic_cast<RangeAwareTemporalFilter<PointXYZIL> *> (filter.get ());
+        const double radius = cfg.filter.radius;
+        m.registration = checkRegistration (reader, cfg.world_frame, origin, span,
+                                            [memory_ratf, radius] (double rho) {
+                                              return memory_ratf ? memory_ratf->supportRadius (rho) : radius;
+                                            });
+        if (m.registration.verdict == RegistrationCheck::Verdict::Unregistered)
+        {
+          filter_cfg.independent_scans = m.filter.independent_scans = true;
+          filter = makeFilter (filter_cfg);
+          if (warn)
+            warn (registrationWarning (m.registration, reader, cfg.filter.type));
+        }
+      }
     auto *tprf = dynamic_cast<TemporalProbabilisticRadiusFilter<PointXYZIL> *> (filter.get ());
     const bool batch = tprf && cfg.filter.batch;
     auto *ratf = dynamic_cast<RangeAwareTemporalFilter<PointXYZIL> *> (filter.get ());
@@ -115,6 +209,13 @@ namespace arcfilter
     }
     if (!filter)
       m.timer.setApplicable (Stage::NeighbourSearch, false);
+    // Scans that stay in place at the start (a drone on its pad) may move later, the poses still
+    // unchanged: while they are, ratf measures again at scans 2P, 4P, ... and then every 100 scans
+    // (P its span), against the scan P before, and turns its memory off for good once they move.
+    bool watching = ratf && m.registration.verdict == RegistrationCheck::Verdict::Registered;
+    std::optional<Pose> watched_pose;
+    std::deque<std::pair<std::size_t, pcl::PointCloud<PointXYZIL>::ConstPtr> > recent;
+    std::size_t next_check = 2 * span;
 
     const auto sink_ptr = makeMapSink (cfg);
     OctoMapBatchSink &sink = *sink_ptr;
@@ -207,47 +308,6 @@ namespace arcfilter
     // scheduler kept each thread on its core and the two that shared one had the most work. With
     // N > 2, N - 1 threads read (several scans at once) and one applies the effects.
     const bool driven = prefetch && cfg.filter.threads == 2;
-    // The local frame, from the first scan that reads (a bad one is reported when its turn comes).
-    Eigen::Vector3d origin = Eigen::Vector3d::Zero ();
-    if (cfg.origin)
-      origin = *cfg.origin;
-    else
-    {
-      Scan first;
-      std::string bytes;
-      for (std::size_t i = reader.position (); i < reader.size (); ++i)
-        try
-        {
-          reader.read (i, first, bytes);
-          origin = localOrigin (first, cfg.world_frame);
-          // No LiDAR reaches 5 km: a pose that far from its own points (a zero VIEWPOINT on
-          // georeferenced points) would make every range, and every range-aware rule, wrong.
-          if (cfg.world_frame && warn)
-          {
-            pcl::PointCloud<PointXYZIL> local;
-            toWorldFrame (first, true, local, origin);
-            for (const auto &p : local)
-              if (std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z))
-              {
-                const double d = (p.getVector3fMap () - local.sensor_origin_.head<3> ()).cast<double> ().norm ();
-                if (d > 5000.0)
-                {
-                  char km[32];
-                  std::snprintf (km, sizeof km, "%.0f", d / 1000.0);
-                  warn (first.path.string () + ": its sensor pose is " + km + " km from its points (--frame world): ranges "
-                        "are measured from the pose, so give the sensor's poses (VIEWPOINT or --poses)");
-                }
-                break;
-              }
-          }
-          break;
-        }
-        catch (const InputError &)
-        {
-        }
-    }
-    for (int a = 0; a < 3; ++a)
-      m.origin[a] = origin[a];
     if (!cfg.map_path.empty ())
       writeMapOrigin (cfg.map_path, origin);
     ScanPrefetcher source (reader, cfg.world_frame, cfg.skip_bad_files, prefetch, kReadAhead, std::move (prepare),
@@ -311,6 +371,39 @@ namespace arcfilter
         io_ms += msBetween (t_read, Clock::now ());
 
         const auto world = item.world;
+        if (watching)
+        {
+          if (!watched_pose)
+            watched_pose = scan->pose;
+          watching = samePose (*watched_pose, scan->pose);
+          recent.emplace_back (scan->index, world);
+          if (recent.size () > span + 1)
+            recent.pop_front ();
+          if (watching && scan->index >= next_check && recent.front ().first + span == scan->index)
+          {
+            RegistrationCheck &r = m.registration;
+            const Misregistration motion = measureMisregistration (*recent.front ().second, *world);
+            const double tolerance = ratf->supportRadius (motion.median_range_m);
+            ++r.checks;
+            if (judgeMotion (motion, tolerance) == RegistrationCheck::Verdict::Unregistered)
+            {
+              r.verdict = RegistrationCheck::Verdict::Unregistered;
+              r.first = recent.front ().first;
+              r.last = scan->index;
+              r.motion = motion;
+              r.tolerance_m = tolerance;
+              r.memory_off_from = scan->index;
+              ratf->setTemporalMemory (false);
+              m.filter.independent_scans = true;
+              watching = false;
+              if (warn)
+                effects.post ([&, message = registrationWarning (r, reader, cfg.filter.type)] { warn (message); });
+            }
+            next_check = scan->index + std::min<std::size_t> (scan->index, 100);
+          }
+          if (!watching)
+            recent.clear ();
+        }
         const std::shared_ptr<pcl::Indices> kept_ptr = kept_pool->take ();
         pcl::Indices &kept = *kept_ptr;
         const auto t_filter = Clock::now ();

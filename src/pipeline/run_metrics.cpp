@@ -87,6 +87,26 @@ namespace arcfilter
       f["weak_k"] = c.ratf_weak_k;
       f["weak_reference_range_m"] = c.ratf_weak_reference_range;
     }
+    {
+      // Whether the poses were found to register the scans (a filter with memory, poses that do
+      // not change), and what was measured.
+      const RegistrationCheck &r = registration;
+      auto &g = j["registration"];
+      g["check"] = c.registered ? "off (--registered)" : RegistrationCheck::name (r.verdict);
+      if (r.motion.measured)
+      {
+        g["scans"] = {r.first, r.last};
+        g["displacement_m"] = r.motion.displacement_m;
+        g["tolerance_m"] = r.tolerance_m;
+        g["translation_m"] = r.motion.translation_m;
+        g["rotation_deg"] = r.motion.rotation_deg;
+        g["median_range_m"] = r.motion.median_range_m;
+        g["overlap"] = r.motion.overlap;
+      }
+      if (r.verdict == RegistrationCheck::Verdict::Unregistered)
+        g["memory_off_from_scan"] = r.memory_off_from;
+      g["pairs_measured"] = r.checks;
+    }
     j["octree_resolution"] = octree_resolution;
     j["origin"] = {origin[0], origin[1], origin[2]};
     auto &o = j["options"];

@@ -18,6 +18,9 @@ namespace arcfilter
     double p_floor = 0.02;
     std::size_t buffer_scans = 2;       ///< M
     bool independent_scans = false;     ///< judge each scan on its own (ratf, tprf): no memory of earlier scans
+    /// Trust constant poses (ratf, tprf): without it, runPipeline() turns the memory off for a
+    /// sequence whose poses never change while its scenes move (see checkRegistration()).
+    bool registered = false;
     bool batch = false;                 ///< TPRF batch schedule
     float intensity_threshold = 10.f;   ///< LIOR
     bool lior_range_threshold = false;  ///< LIOR range-dependent threshold

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include <arcfilter/filters/filter_factory.h>
+#include <arcfilter/pipeline/registration_check.h>
 #include <arcfilter/pipeline/stage_timer.h>
 
 namespace arcfilter
@@ -45,7 +46,8 @@ namespace arcfilter
     std::uint64_t peak_rss_kb = 0;       ///< the process's peak resident set size at the end
     double io_ms_mean = 0.0;             ///< per scan: reading and writing files
     StageTimer timer;
-    FilterConfig filter;
+    FilterConfig filter;                 ///< as run: independent_scans set when the check below turned the memory off
+    RegistrationCheck registration;      ///< whether the poses register the scans, for a filter with memory
     double octree_resolution = 1.0;
     /// The local frame's origin in the world frame: the map holds world - origin (see localOrigin()).
     double origin[3] = {0.0, 0.0, 0.0};
