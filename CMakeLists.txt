@@ -54,6 +54,7 @@ add_library(arcfilter
   src/filters/scan_buffer.cpp
   src/filters/voxel_grid_index.cpp
   src/filters/filter_factory.cpp
+  src/filters/sensor_geometry.cpp
   src/map/octomap_batch_sink.cpp
   src/map/octomap_io.cpp
   src/pipeline/stage_timer.cpp

@@ -2,6 +2,7 @@
 #include <arcfilter/filters/temporal_probabilistic_radius_filter.h>
 #include <arcfilter/map/octomap_batch_sink.h>
 #include <arcfilter/map/octomap_io.h>
+#include <arcfilter/filters/sensor_geometry.h>
 #include <arcfilter/pipeline/pipeline.h>
 #include <arcfilter/ros/point_cloud2.h>
 #include <arcfilter/ros/tf_frames.h>
@@ -311,6 +312,15 @@ namespace
           {
             first_cpu_ms_ = cpuMs ();
             origin_ = arcfilter::localOrigin (*scan, o_.cfg.world_frame);
+            // The sensor's steps and axis, from its first cloud, for what the parameters did not give.
+            if (arcfilter::needsSensorGeometry (o_.cfg.filter))
+            {
+              arcfilter::SensorGeometry g;
+              const std::string use = arcfilter::applySensorGeometry (*scan, o_.cfg.world_frame, *origin_, o_.cfg.filter, g);
+              filter_ = arcfilter::makeFilter (o_.cfg.filter);
+              ROS_INFO ("arcfilter_node: sensor: azimuth step %g deg, ring spacing %g deg (%s)",
+                        o_.cfg.filter.azimuth_resolution_deg, o_.cfg.filter.elevation_step_deg, use.c_str ());
+            }
             if (!o_.cfg.map_path.empty ())
               try
               {

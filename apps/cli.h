@@ -130,6 +130,15 @@ namespace arcfilter_apps
   /** A finite value >= 0. */
   inline CLI::Validator NonNegative () { return AtLeast (0.0, false, "NONNEGATIVE"); }
 
+  /** "auto", or a finite value > 0. */
+  inline CLI::Validator
+  AutoOrPositive ()
+  {
+    const CLI::Validator positive = Positive ();
+    return CLI::Validator (
+      [positive] (std::string &s) -> std::string { return s == "auto" ? std::string () : positive (s); }, "auto|POSITIVE");
+  }
+
   /** Parse; returns -1 to go on, else the exit code. Every floating-point option, checked or
     * not, refuses NaN and Inf: a NaN radius or threshold compares false with everything and
     * would silently switch a rule off. */

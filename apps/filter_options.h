@@ -19,6 +19,7 @@ namespace arcfilter_apps
   struct FilterOptionLists
   {
     std::vector<std::string> ratf_without, ratf_with;
+    std::string azimuth_resolution = "auto", ring_spacing = "auto";
   };
 
   /** The filters each filter-specific option acts on; the others act on every filter. */
@@ -78,10 +79,10 @@ namespace arcfilter_apps
     app.add_option ("--ratf-reach", f.ratf_reach_m, "ratf: arc reach D_reach, m (returns farther from the sensor are not arcs)")->check (Positive ())->capture_default_str ();
     app.add_option ("--ratf-tau-persist", f.ratf_tau_persist, "ratf: persistence span that confirms a voxel, s (> arc lifetime)")
       ->check (Positive ())->capture_default_str ();
-    app.add_option ("--azimuth-resolution", f.azimuth_resolution_deg, "Sensor azimuth step between firings, deg (DROR alpha; VLP-16 at 10 Hz: 0.2)")
-      ->check (Positive ())->capture_default_str ();
-    app.add_option ("--ring-spacing", f.elevation_step_deg, "Sensor elevation step between rings, deg (VLP-16: 2)")
-      ->check (Positive ())->capture_default_str ();
+    app.add_option ("--azimuth-resolution", lists.azimuth_resolution, "Sensor azimuth step between firings along a ring, deg (ratf, DROR's alpha), or auto: measured from the first scan (see docs/filters.md; VLP-16 at 10 Hz: 0.2)")
+      ->check (AutoOrPositive ())->capture_default_str ();
+    app.add_option ("--ring-spacing", lists.ring_spacing, "Sensor elevation step between rings, deg (ratf), or auto: measured from the first scan (VLP-16: 2)")
+      ->check (AutoOrPositive ())->capture_default_str ();
     app.add_option ("--radius", f.radius, "Neighbour radius r, m")->check (Positive ())->capture_default_str ();
     app.add_option ("--k", f.k, "Neighbours K")->check (CLI::Range (1, 1000))->capture_default_str ();
     app.add_option ("--beta", f.beta, "TPRF sigmoid softness, m (default 0.15 r)")->check (NonNegative ());
@@ -109,6 +110,12 @@ namespace arcfilter_apps
   {
     auto &f = cfg.filter;
     f.ratf_voxel = cfg.octree_resolution;  // ratf confirms voxels of the map's grid
+    f.azimuth_given = lists.azimuth_resolution != "auto";
+    if (f.azimuth_given)
+      f.azimuth_resolution_deg = std::stod (lists.azimuth_resolution);
+    f.ring_spacing_given = lists.ring_spacing != "auto";
+    if (f.ring_spacing_given)
+      f.elevation_step_deg = std::stod (lists.ring_spacing);
     if (!(cfg.clamp_min < cfg.clamp_max))
       return "--clamp-min must be below --clamp-max";
     // Every option acts on the chosen filter or is refused: a --radius that ratf never reads would

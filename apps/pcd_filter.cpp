@@ -643,6 +643,19 @@ main (int argc, char **argv)
                  (unsigned long long) metrics.points_kept, (unsigned long long) metrics.points_removed,
                  (unsigned long long) metrics.points_non_finite, (unsigned long long) metrics.occupied_voxels,
                  (unsigned long long) metrics.points_out_of_map_range);
+    if (!metrics.geometry_use.empty ())
+    {
+      // What the filter assumed of the sensor, and where it came from.
+      const auto &g = metrics.geometry;
+      const std::string from = metrics.geometry_scan < metrics.inputs.size ()
+                                 ? std::filesystem::path (metrics.inputs[metrics.geometry_scan]).filename ().string () : "";
+      std::printf ("sensor: azimuth step %g deg", metrics.filter.azimuth_resolution_deg);
+      if (metrics.filter.type == "ratf" && metrics.filter.ratf_ring_support)
+        std::printf (", ring spacing %g deg", metrics.filter.elevation_step_deg);
+      if (g.measured && g.pattern == "rings" && g.tilt_deg >= 0.5)
+        std::printf (", spin axis (%.3f, %.3f, %.3f)", g.spin_axis.x (), g.spin_axis.y (), g.spin_axis.z ());
+      std::printf (" (%s, from %s)\n", metrics.geometry_use.c_str (), from.c_str ());
+    }
     if (!cfg.output_dir.empty ())
       std::printf ("filtered scans: %s\n", cfg.output_dir.c_str ());
     if (!cfg.map_path.empty ())

@@ -132,3 +132,4 @@ if(Python3_Interpreter_FOUND AND TARGET pcd_simulate AND TARGET pcd_filter AND T
   set_tests_properties(reproduce_paper.tiny PROPERTIES TIMEOUT 90)
 endif()
 arcfilter_add_test(test_registration_check test_registration_check.cpp)
+arcfilter_add_test(test_sensor_geometry test_sensor_geometry.cpp)

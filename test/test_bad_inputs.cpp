@@ -418,7 +418,8 @@ namespace
     v.push_back ({"disk_full", [=] (const Fixture &fx) {
                     goodScan (fx, "0.pcd", 400);     // ~8 KB filtered
                     goodScan (fx, "1.pcd", 20000);   // ~400 KB: over the 100 KB file-size limit
-                    return in (fx) + outputs (fx) + " --filter tprf";  // keeps all 400 of these points
+                    // keeps all 400 of these points; two unrelated scans, their poses trusted
+                    return in (fx) + outputs (fx) + " --filter tprf --registered";
                   }, 1, "1.pcd: cannot write filtered scan", [] (const Fixture &fx) {
                     Cloud c;
                     EXPECT_EQ (pcl::io::loadPCDFile ((fx.dir / "out" / "0.pcd").string (), c), 0);

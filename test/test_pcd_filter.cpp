@@ -1111,3 +1111,73 @@ TEST (PcdFilter, ConstantPosesOnAMovingSensorTurnTheMemoryOffAndAStillSensorKeep
     EXPECT_NE (r.err.find ("--registered"), std::string::npos) << r.err;
   }
 }
+
+// With no geometry options, the sensor's steps are measured from the first scan: the simulated
+// VLP-16 is filtered exactly as with its values given. The same scans in a frame whose z is not the
+// spin axis (points turned by R, VIEWPOINT by R^-1, so the world is unchanged) have their axis
+// measured, and the same points are kept.
+TEST (PcdFilter, TheSensorsGeometryIsMeasuredWhenNotGiven)
+{
+  Fixture fx;
+  const fs::path in = fx.dir / "in", turned = fx.dir / "turned";
+  auto r = fx.runExe (PCD_SIMULATE_EXE, "--scans 30 -q -o " + in.string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  r = fx.run (in.string () + " --output-dir " + (fx.dir / "auto").string () + " --metrics " + (fx.dir / "auto.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_NE (r.out.find ("sensor: azimuth step 0.2 deg, ring spacing 2 deg (measured, from 000000.pcd)"), std::string::npos) << r.out;
+  const auto j = loadJson (fx.dir / "auto.json");
+  EXPECT_EQ (j["sensor_geometry"]["use"], "measured");
+  EXPECT_EQ (j["sensor_geometry"]["pattern"], "rings");
+  EXPECT_EQ (j["filter"]["azimuth_resolution_deg"].get<double> (), 0.2);
+  EXPECT_EQ (j["filter"]["ring_spacing_deg"].get<double> (), 2.0);
+  r = fx.run (in.string () + " -q --azimuth-resolution 0.2 --ring-spacing 2 --output-dir " + (fx.dir / "given").string () +
+              " --metrics " + (fx.dir / "given.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_FALSE (loadJson (fx.dir / "given.json").contains ("sensor_geometry"));  // nothing to measure
+  std::vector<fs::path> scans;
+  for (const auto &e : fs::directory_iterator (in))
+    if (e.path ().extension () == ".pcd")
+      scans.push_back (e.path ());
+  std::sort (scans.begin (), scans.end ());
+  for (const auto &f : scans)
+    EXPECT_EQ (slurp (fx.dir / "auto" / f.filename ()), slurp (fx.dir / "given" / f.filename ())) << f;
+
+  // The turned frame: the spin axis becomes (0, -sin 50, cos 50) ... of the turned frame.
+  const Eigen::Matrix3d R = Eigen::AngleAxisd (50.0 * M_PI / 180.0, Eigen::Vector3d::UnitX ()).toRotationMatrix ();
+  fs::create_directories (turned);
+  for (const auto &f : scans)
+  {
+    arcfilter::Scan s;
+    arcfilter::SequenceReader::readFile (f, s);
+    pcl::PointCloud<pcl::PointXYZI> c;
+    pcl::io::loadPCDFile (f.string (), c);
+    pcl::PointCloud<pcl::PointXYZI> t = c;
+    for (auto &p : t)
+      p.getVector3fMap () = (R * p.getVector3fMap ().cast<double> ()).cast<float> ();
+    t.sensor_origin_ = c.sensor_origin_;
+    t.sensor_orientation_ = (s.pose.q * Eigen::Quaterniond (R.transpose ())).cast<float> ();
+    ASSERT_EQ (pcl::io::savePCDFileBinary ((turned / f.filename ()).string (), t), 0);
+  }
+  r = fx.run (turned.string () + " -q --output-dir " + (fx.dir / "turned_out").string () + " --metrics " +
+              (fx.dir / "turned.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  const auto t = loadJson (fx.dir / "turned.json");
+  EXPECT_NEAR (t["sensor_geometry"]["tilt_deg"].get<double> (), 50.0, 0.1);
+  const Eigen::Vector3d axis (t["filter"]["spin_axis"][0].get<double> (), t["filter"]["spin_axis"][1].get<double> (),
+                              t["filter"]["spin_axis"][2].get<double> ());
+  EXPECT_GT (std::abs (axis.dot (R.col (2))), std::cos (0.1 * M_PI / 180.0)) << axis.transpose ();
+  std::size_t kept_auto = 0, kept_turned = 0, removed = 0;
+  for (const auto &f : scans)
+  {
+    pcl::PointCloud<pcl::PointXYZI> a, b, raw;
+    pcl::io::loadPCDFile ((fx.dir / "auto" / f.filename ()).string (), a);
+    pcl::io::loadPCDFile ((fx.dir / "turned_out" / f.filename ()).string (), b);
+    pcl::io::loadPCDFile (f.string (), raw);
+    kept_auto += a.size ();
+    kept_turned += b.size ();
+    removed += raw.size () - a.size ();
+  }
+  ASSERT_GT (removed, 0u);
+  // Rounding in the turn may move a point across a voxel face: a handful may differ.
+  EXPECT_NEAR (static_cast<double> (kept_turned), static_cast<double> (kept_auto), 0.05 * removed + 2);
+}

@@ -478,8 +478,10 @@ TEST (RosNode, CloudsWithoutTransformsAreDroppedWithAThrottledWarning)
   r = fx.runExe (ROS_NODE_PLAY, play + " _tf_timeout:=0.2");
   ASSERT_EQ (r.rc, 0) << r.err;
   EXPECT_NE (r.err.find ("no tf tree above sensor yet"), std::string::npos) << r.err;
-  // Clouds already in the world frame need no tf, as with pcd_filter --frame world.
-  r = fx.run ((fx.dir / "no_tf.bag").string () + " -q --frame world --output-bag " + (fx.dir / "ref.bag").string ());
+  // Clouds already in the world frame need no tf, as with pcd_filter --frame world. These clouds
+  // move (they are the sensor's): pcd_filter would find it and the node, which trusts its frames,
+  // does not look, so pcd_filter is told to trust them too.
+  r = fx.run ((fx.dir / "no_tf.bag").string () + " -q --frame world --registered --output-bag " + (fx.dir / "ref.bag").string ());
   ASSERT_EQ (r.rc, 0) << r.err;
   r = fx.runExe (ROS_NODE_PLAY, play + " _frame:=world _queue_size:=100");
   ASSERT_EQ (r.rc, 0) << r.err;

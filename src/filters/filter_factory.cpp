@@ -65,6 +65,10 @@ namespace arcfilter
       if (!(c.scan_rate > 0.0) || !std::isfinite (c.scan_rate))
         throw std::invalid_argument ("--scan-rate must be > 0 Hz");
       s.scan_rate = c.scan_rate;
+      s.spin_axis = Eigen::Vector3d (c.spin_axis[0], c.spin_axis[1], c.spin_axis[2]);
+      if (!(s.spin_axis.norm () > 0.5))
+        throw std::invalid_argument ("the spin axis must be a unit vector");
+      s.spin_axis.normalize ();
       f->setSensor (s);
       f->setSupport (c.ratf_support, c.ratf_support_kappa, 0.1, c.ratf_k);
       f->setArcReach (c.ratf_reach, c.ratf_reach_m);

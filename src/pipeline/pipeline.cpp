@@ -9,6 +9,7 @@
 #include <arcfilter/pipeline/pipeline.h>
 #include <arcfilter/filters/range_aware_temporal_filter.h>
 #include <arcfilter/filters/ror.h>
+#include <arcfilter/filters/sensor_geometry.h>
 #include <arcfilter/pipeline/registration_check.h>
 #include <arcfilter/pipeline/run_metrics.h>
 #include <arcfilter/io/scan_prefetcher.h>
@@ -84,6 +85,54 @@ namespace arcfilter
     }
   }
 
+  bool
+  needsSensorGeometry (const FilterConfig &f)
+  {
+    return (f.type == "ratf" && !(f.azimuth_given && f.ring_spacing_given)) || (f.type == "dror" && !f.azimuth_given);
+  }
+
+  std::string
+  applySensorGeometry (const Scan &first, bool points_in_world, const Eigen::Vector3d &origin, FilterConfig &f,
+                       SensorGeometry &measured)
+  {
+    pcl::PointCloud<PointXYZIL> sensor = *first.points;
+    if (points_in_world)  // back into the sensor frame, from the local frame (georeferenced points)
+    {
+      toWorldFrame (first, true, sensor, origin);
+      const Eigen::Matrix3f to_sensor = sensor.sensor_orientation_.conjugate ().toRotationMatrix ();
+      const Eigen::Vector3f o = sensor.sensor_origin_.head<3> ();
+      for (auto &p : sensor)
+        p.getVector3fMap () = to_sensor * (p.getVector3fMap () - o);
+    }
+    measured = measureSensorGeometry (sensor);
+    if (!measured.measured)
+      return "defaults: " + measured.why;
+    if (measured.pattern != "rings")
+    {
+      // A pattern without rings (a rosette, a scattered band): the support radius scales with the
+      // spacing between neighbouring returns, and the rules that walk rings (R8, R4) have none to
+      // walk, unless the user gave a ring spacing.
+      if (!f.azimuth_given)
+        f.azimuth_resolution_deg = std::max (0.001, std::round (measured.spacing_deg * 1000.0) / 1000.0);
+      if (f.type == "ratf" && !f.ring_spacing_given)
+        f.ratf_ring_support = f.ratf_free_space = false;
+      return "measured: no rings (" + measured.why + "): the spacing between returns for the azimuth step" +
+             (f.type == "ratf" && !f.ring_spacing_given ? ", ring rules off" : "");
+    }
+    // The estimates hold to about 1 %: kept to the digits that carry it, so that a sensor measured
+    // at 0.2 deg is filtered exactly as one given 0.2.
+    if (!f.azimuth_given)
+      f.azimuth_resolution_deg = std::round (measured.azimuth_step_deg * 1000.0) / 1000.0;
+    if (!f.ring_spacing_given && f.type == "ratf")
+      f.elevation_step_deg = std::round (measured.ring_spacing_deg * 100.0) / 100.0;
+    // A tilt below half a degree moves the elevations of R8's neighbours (a few steps apart in
+    // azimuth) by thousandths of a degree: the sensor's own z is kept.
+    if (f.type == "ratf" && measured.tilt_deg >= 0.5)
+      for (int k = 0; k < 3; ++k)
+        f.spin_axis[k] = measured.spin_axis[k];
+    return f.azimuth_given || f.ring_spacing_given ? "measured, where not given" : "measured";
+  }
+
   std::unique_ptr<OctoMapBatchSink>
   makeMapSink (const PipelineConfig &cfg)
   {
@@ -138,11 +187,13 @@ namespace arcfilter
       filter_cfg.threads -= 1;
     auto filter = makeFilter (filter_cfg);
 
-    // The local frame, from the first scan that reads (a bad one is reported when its turn comes).
+    // The local frame, from the first scan that reads (a bad one is reported when its turn comes);
+    // and the sensor's sampling, from that scan too.
+    const bool measure = needsSensorGeometry (cfg.filter);
     Eigen::Vector3d origin = Eigen::Vector3d::Zero ();
     if (cfg.origin)
       origin = *cfg.origin;
-    else
+    if (!cfg.origin || measure)
     {
       Scan first;
       std::string bytes;
@@ -150,7 +201,21 @@ namespace arcfilter
         try
         {
           reader.read (i, first, bytes);
-          origin = localOrigin (first, cfg.world_frame);
+          if (!cfg.origin)
+            origin = localOrigin (first, cfg.world_frame);
+          if (measure)
+          {
+            m.geometry_use = applySensorGeometry (first, cfg.world_frame, origin, filter_cfg, m.geometry);
+            m.geometry_scan = first.index;
+            m.filter.azimuth_resolution_deg = filter_cfg.azimuth_resolution_deg;
+            m.filter.elevation_step_deg = filter_cfg.elevation_step_deg;
+            std::copy (filter_cfg.spin_axis, filter_cfg.spin_axis + 3, m.filter.spin_axis);
+            m.filter.ratf_ring_support = filter_cfg.ratf_ring_support;
+            m.filter.ratf_free_space = filter_cfg.ratf_free_space;
+            filter = makeFilter (filter_cfg);
+          }
+          if (cfg.origin)
+            break;
           // No LiDAR reaches 5 km: a pose that far from its own points (a zero VIEWPOINT on
           // georeferenced points) would make every range, and every range-aware rule, wrong.
           if (cfg.world_frame && warn)

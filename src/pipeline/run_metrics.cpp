@@ -70,6 +70,7 @@ namespace arcfilter
     {
       f["azimuth_resolution_deg"] = c.azimuth_resolution_deg;
       f["ring_spacing_deg"] = c.elevation_step_deg;
+      f["spin_axis"] = {c.spin_axis[0], c.spin_axis[1], c.spin_axis[2]};
       f["voxel"] = c.ratf_voxel;
       f["temporal_memory"] = !c.independent_scans && c.buffer_scans > 1;  // else each scan on its own
       f["rules"] = {{"R1_support", c.ratf_support},          {"R2_persistence", c.ratf_persistence},
@@ -86,6 +87,32 @@ namespace arcfilter
       f["weak_intensity"] = c.ratf_weak_intensity;
       f["weak_k"] = c.ratf_weak_k;
       f["weak_reference_range_m"] = c.ratf_weak_reference_range;
+    }
+    if (!geometry_use.empty ())
+    {
+      // What the scans showed of the sensor, and whether the filter took it.
+      const SensorGeometry &s = geometry;
+      auto &g = j["sensor_geometry"];
+      g["use"] = geometry_use;
+      g["scan"] = geometry_scan;
+      g["returns"] = s.returns;
+      if (s.measured)
+      {
+        g["pattern"] = s.pattern;
+        g["spacing_deg"] = s.spacing_deg;
+        if (!s.why.empty ())
+          g["why"] = s.why;
+      }
+      if (s.measured && s.pattern == "rings")
+      {
+        g["spin_axis"] = {s.spin_axis.x (), s.spin_axis.y (), s.spin_axis.z ()};
+        g["tilt_deg"] = s.tilt_deg;
+        g["azimuth_step_deg"] = s.azimuth_step_deg;
+        g["ring_spacing_deg"] = s.ring_spacing_deg;
+        g["ring_spacing_p10_p90_deg"] = {s.ring_spacing_p10_deg, s.ring_spacing_p90_deg};
+        g["along_ring_share"] = s.along_ring_share;
+        g["chord_flatness"] = s.chord_flatness;
+      }
     }
     {
       // Whether the poses were found to register the scans (a filter with memory, poses that do

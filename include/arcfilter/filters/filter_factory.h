@@ -29,6 +29,11 @@ namespace arcfilter
     // Sensor geometry (DROR's alpha; the range-aware temporal filter's beam model). VLP-16 defaults.
     double azimuth_resolution_deg = 0.2;   ///< horizontal angular step between firings, deg
     double elevation_step_deg = 2.0;       ///< angle between neighbouring rings, deg
+    /// The two above are the user's: else runPipeline() measures them from the first scan
+    /// (measureSensorGeometry()), keeping these VLP-16 values when it cannot.
+    bool azimuth_given = false, ring_spacing_given = false;
+    /// ratf: the sensor's spin axis in its own frame (the rings are cones about it).
+    double spin_axis[3] = {0.0, 0.0, 1.0};
     // DROR (Charron et al. 2018), published parameters.
     double dror_multiplier = 3.0;          ///< beta_d
     double dror_min_radius = 0.04;         ///< SR_min, m

@@ -70,6 +70,8 @@ namespace arcfilter
         double divergence = 3.0e-3;                   ///< full beam divergence, rad
         double aperture = 0.005;                      ///< footprint radius at the sensor, m
         double scan_rate = 10.0;                      ///< f_scan, Hz
+        /// The spin axis in the sensor frame (R8's rings and R4's image are about it).
+        Eigen::Vector3d spin_axis = Eigen::Vector3d::UnitZ ();
       };
 
       explicit RangeAwareTemporalFilter (bool extract_removed_indices = false)

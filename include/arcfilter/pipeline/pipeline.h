@@ -36,6 +36,20 @@ namespace arcfilter
   };
 
   class OctoMapBatchSink;
+  struct SensorGeometry;
+
+  /** \brief Whether the filter of \a filter reads a sensor geometry that was not given (ratf: the
+    * azimuth step, ring spacing and spin axis; DROR: the azimuth step). */
+  bool needsSensorGeometry (const FilterConfig &filter);
+
+  /** \brief Measure the sensor's sampling from \a first (measureSensorGeometry(), into \a measured)
+    * and set in \a filter what the user did not give: the steps and, tilted by half a degree or
+    * more, the spin axis; for a pattern without rings, the spacing between returns as the azimuth
+    * step and ratf's ring rules off. \a points_in_world and \a origin as for toWorldFrame().
+    * Returns how it was used, for the metrics ("measured", "defaults: too few returns ...", ...).
+    */
+  std::string applySensorGeometry (const Scan &first, bool points_in_world, const Eigen::Vector3d &origin,
+                                   FilterConfig &filter, SensorGeometry &measured);
 
   /** \brief The map sink of a run with \a config (resolution, probabilities, clamping, rays). */
   std::unique_ptr<OctoMapBatchSink> makeMapSink (const PipelineConfig &config);

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include <arcfilter/filters/filter_factory.h>
+#include <arcfilter/filters/sensor_geometry.h>
 #include <arcfilter/pipeline/registration_check.h>
 #include <arcfilter/pipeline/stage_timer.h>
 
@@ -47,6 +48,9 @@ namespace arcfilter
     double io_ms_mean = 0.0;             ///< per scan: reading and writing files
     StageTimer timer;
     FilterConfig filter;                 ///< as run: independent_scans set when the check below turned the memory off
+    SensorGeometry geometry;             ///< measured from scan geometry_scan, when the filter needs it
+    std::size_t geometry_scan = 0;
+    std::string geometry_use;            ///< how the filter used it; empty: not measured
     RegistrationCheck registration;      ///< whether the poses register the scans, for a filter with memory
     double octree_resolution = 1.0;
     /// The local frame's origin in the world frame: the map holds world - origin (see localOrigin()).

@@ -1,0 +1,215 @@
+#include <arcfilter/filters/sensor_geometry.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+#include <pcl/kdtree/kdtree_flann.h>
+
+namespace arcfilter
+{
+  namespace
+  {
+    constexpr std::size_t kMinReturns = 1000, kSamples = 2000;
+    // Enough neighbours in direction to reach the next ring of a sensor whose rings are up to
+    // about 40 azimuth steps apart (VLP-16: 10, HDL-64E: 2-3).
+    constexpr int kNeighbours = 128;
+    constexpr double kDeg = M_PI / 180.0;
+
+    double
+    quantile (std::vector<double> v, double q)
+    {
+      if (v.empty ())
+        return 0.0;
+      const auto k = static_cast<std::size_t> (q * static_cast<double> (v.size () - 1) + 0.5);
+      std::nth_element (v.begin (), v.begin () + k, v.end ());
+      return v[k];
+    }
+
+    double
+    wrapPi (double a)
+    {
+      while (a > M_PI)
+        a -= 2 * M_PI;
+      while (a < -M_PI)
+        a += 2 * M_PI;
+      return a;
+    }
+  }
+
+  SensorGeometry
+  measureSensorGeometry (const pcl::PointCloud<PointXYZIL> &scan)
+  {
+    SensorGeometry g;
+    pcl::PointCloud<pcl::PointXYZ>::Ptr dirs (new pcl::PointCloud<pcl::PointXYZ>);
+    dirs->reserve (scan.size ());
+    Eigen::Matrix3d moment = Eigen::Matrix3d::Zero ();
+    for (const auto &p : scan)
+    {
+      if (!std::isfinite (p.x) || !std::isfinite (p.y) || !std::isfinite (p.z))
+        continue;
+      const Eigen::Vector3d v (p.x, p.y, p.z);
+      const double r = v.norm ();
+      if (r < 0.5)  // the airframe, and the sensor's own housing
+        continue;
+      const Eigen::Vector3d u = v / r;
+      moment += u * u.transpose ();
+      dirs->push_back (pcl::PointXYZ (static_cast<float> (u.x ()), static_cast<float> (u.y ()), static_cast<float> (u.z ())));
+    }
+    g.returns = dirs->size ();
+    if (g.returns < kMinReturns)
+    {
+      g.why = "too few returns (" + std::to_string (g.returns) + ") to measure";
+      return g;
+    }
+    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+    tree.setInputCloud (dirs);
+    const std::size_t n = std::min (kSamples, g.returns);
+    std::vector<std::size_t> sample_ids;
+    for (std::size_t s = 0; s < n; ++s)
+      sample_ids.push_back (s * g.returns / n);
+    pcl::Indices nn;
+    std::vector<float> sq;
+    // The spacing between neighbouring returns, whatever the pattern: the angle to each sample's
+    // nearest distinct direction (chord = angle at these sizes).
+    {
+      std::vector<double> nearest;
+      for (const std::size_t i : sample_ids)
+        if (tree.nearestKSearch ((*dirs)[i], 4, nn, sq) > 1)
+          for (std::size_t k = 0; k < nn.size (); ++k)
+            if (static_cast<std::size_t> (nn[k]) != i && sq[k] >= 1e-12f)
+            {
+              nearest.push_back (std::sqrt (static_cast<double> (sq[k])));
+              break;
+            }
+      g.spacing_deg = quantile (nearest, 0.5) / kDeg;
+    }
+    g.measured = g.spacing_deg > 0.0;
+    g.pattern = "no rings";
+    moment /= static_cast<double> (g.returns);
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es (moment);
+    // A sweep's directions: thin along the axis, spread in the plane across it (a full turn gives
+    // 1/2 cos^2 e each way, a half turn still more than the band's sin^2 e).
+    if (!(es.eigenvalues ()[0] < 0.5 * es.eigenvalues ()[1]))
+    {
+      g.why = "the returns do not sweep a band about an axis";
+      return g;
+    }
+    Eigen::Vector3d a = es.eigenvectors ().col (0).normalized ();
+    Eigen::Vector3d e1, e2;
+    auto setFrame = [&] () {
+      if (a.z () < 0.0)
+        a = -a;
+      e1 = (std::abs (a.x ()) < 0.9 ? Eigen::Vector3d::UnitX () : Eigen::Vector3d::UnitY ()).cross (a).normalized ();
+      e2 = a.cross (e1);
+    };
+    setFrame ();
+    auto azEl = [&] (const pcl::PointXYZ &q, double &az, double &el) {
+      const Eigen::Vector3d u (q.x, q.y, q.z);
+      az = std::atan2 (u.dot (e2), u.dot (e1));
+      el = std::asin (std::clamp (u.dot (a), -1.0, 1.0));
+    };
+
+    // Pass 1: each sample's nearest neighbour along its ring, the one of its nearest that differs
+    // from it in azimuth alone. Chords along rings are perpendicular to the spin axis whatever the
+    // ring's elevation, so the axis is the direction least spread among them: the band's axis
+    // seeds it, and a sweep that sees only part of its turn (a side-mounted sensor on the ground,
+    // half of it sky) is set right by the chords in two or three rounds.
+    std::vector<double> along_steps;
+    std::size_t along = 0;
+    double flatness = 1.0;
+    // Rounds with a loose test of "along" (elevation change below 0.3 of the azimuth change) set
+    // the axis; the last, strict one (0.1) counts the returns that have such a neighbour: on a
+    // pattern without rings a neighbour passes it by chance, at 1 - (1 - 2 atan(0.1) / pi)^6 =
+    // 0.32 for six neighbours in random directions.
+    bool strict = false;
+    for (int round = 0; round < 6; ++round)
+    {
+      along_steps.clear ();
+      along = 0;
+      const double slope = strict ? 0.1 : 0.3;
+      Eigen::Matrix3d chords = Eigen::Matrix3d::Zero ();
+      for (const std::size_t i : sample_ids)
+      {
+        if (tree.nearestKSearch ((*dirs)[i], 7, nn, sq) < 2)
+          continue;
+        double az0, el0;
+        azEl ((*dirs)[i], az0, el0);
+        for (std::size_t k = 0; k < nn.size (); ++k)
+        {
+          if (static_cast<std::size_t> (nn[k]) == i || sq[k] < 1e-12f)  // itself, or a second return
+            continue;
+          double az, el;
+          azEl ((*dirs)[nn[k]], az, el);
+          const double daz = std::abs (wrapPi (az - az0)), del = std::abs (el - el0);
+          if (del < slope * daz * std::cos (el0))
+          {
+            ++along;
+            along_steps.push_back (daz);
+            const Eigen::Vector3d d = (Eigen::Vector3d ((*dirs)[nn[k]].x, (*dirs)[nn[k]].y, (*dirs)[nn[k]].z) -
+                                       Eigen::Vector3d ((*dirs)[i].x, (*dirs)[i].y, (*dirs)[i].z)).normalized ();
+            chords += d * d.transpose ();
+            break;
+          }
+        }
+      }
+      if (along < n / 4 || strict)
+        break;
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> cs (chords);
+      flatness = cs.eigenvalues ()[0] / std::max (1e-12, cs.eigenvalues ()[1]);
+      const Eigen::Vector3d next = cs.eigenvectors ().col (0).normalized ();
+      strict = std::abs (next.dot (a)) > std::cos (0.01 * kDeg) || round == 4;
+      a = next;
+      setFrame ();
+    }
+    g.spin_axis = a;
+    g.tilt_deg = std::acos (std::clamp (a.z (), -1.0, 1.0)) / kDeg;
+    g.along_ring_share = static_cast<double> (along) / static_cast<double> (n);
+    const double da = quantile (along_steps, 0.5);
+    if (along < n / 4 || !(da > 0.0))
+    {
+      g.why = "few returns have a neighbour along a ring";
+      return g;
+    }
+    // Pass 2: from each sample, the nearest return across the rings.
+    std::vector<double> across;
+    for (const std::size_t i : sample_ids)
+    {
+      const int found = tree.nearestKSearch ((*dirs)[i], kNeighbours, nn, sq);
+      double az0, el0;
+      azEl ((*dirs)[i], az0, el0);
+      double best = -1.0;
+      for (int k = 0; k < found; ++k)
+      {
+        double az, el;
+        azEl ((*dirs)[nn[k]], az, el);
+        const double daz = std::abs (wrapPi (az - az0)) * std::cos (el0), del = std::abs (el - el0);
+        // Beyond the ring's own jitter (a fraction of a step), and more across than along.
+        if (del > 0.5 * da && del >= daz && (best < 0.0 || del < best))
+          best = del;
+      }
+      if (best > 0.0)
+        across.push_back (best);
+    }
+    if (across.size () < n / 4)
+    {
+      g.why = "few returns have a neighbour across the rings";
+      return g;
+    }
+    g.samples = across.size ();
+    g.azimuth_step_deg = da / kDeg;
+    g.ring_spacing_deg = quantile (across, 0.5) / kDeg;
+    g.ring_spacing_p10_deg = quantile (across, 0.1) / kDeg;
+    g.ring_spacing_p90_deg = quantile (across, 0.9) / kDeg;
+    // Rings: nearly every return has a neighbour along its ring, and the chords to them lie in one
+    // plane (on a pattern without rings, such as a rosette, they point every way).
+    g.chord_flatness = flatness;
+    if (g.along_ring_share >= 0.8 && flatness < 0.05)
+      g.pattern = "rings";
+    else
+      g.why = g.along_ring_share < 0.8 ? "few returns have a neighbour along a ring" : "the chords along rings do not lie across one axis";
+    return g;
+  }
+}
