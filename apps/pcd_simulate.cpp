@@ -27,8 +27,8 @@ main (int argc, char **argv)
   double duration = 0.0;
   bool no_arcs = false, quiet = false, overwrite = false;
 
-  CLI::App app{"Simulate a Velodyne VLP-16 (vertically mounted) power-line inspection flight with electric-arc\n"
-               "noise and per-point ground truth. Writes one binary PCD per scan (fields x y z intensity\n"
+  CLI::App app{"Simulate a LiDAR power-line inspection flight (by default the paper's VLP-16, mounted on its\n"
+               "side) with electric-arc noise and per-point ground truth. Writes one binary PCD per scan (fields x y z intensity\n"
                "label; label 1 = arc, 0 = real structure; points in the sensor frame; VIEWPOINT = sensor pose\n"
                "in the world frame) named 000000.pcd, ... and manifest.json (parameters, seed, per-scan counts).\n"
                "The same options and seed give byte-identical files, whatever --threads.",
@@ -50,6 +50,16 @@ main (int argc, char **argv)
   app.add_option ("--arc-rate", config.arc_rate,
                   "Arc particles per second while the drone is near an energized conductor (default 0.6)")
       ->check (arcfilter_apps::NonNegative ());
+  app.add_option ("--sensor", config.sensor,
+                  "LiDAR: vlp16, vlp32 (VLP-32C), hdl64 (HDL-64E S2), os1-64, os1-128 (Ouster OS1), mid360 (Livox "
+                  "Mid-360, a non-repetitive band), avia (Livox Avia, a non-repetitive rosette)")
+      ->check (CLI::IsMember (arcfilter::simulation::LidarModel::names ()))
+      ->capture_default_str ();
+  app.add_option ("--mount", config.mount,
+                  "How the sensor sits on the drone: side (spin axis along the drone's lateral axis, the paper's), "
+                  "upright (spin axis up), inverted (upside down), down (a forward-looking scanner looking down); "
+                  "default: side for vlp16, inverted for mid360, down for avia, upright for the others")
+      ->check (CLI::IsMember ({"side", "upright", "inverted", "down"}));
   app.add_flag ("--no-arcs", no_arcs,
                 "Noise-free twin flight: same seed gives the same real returns, arc points absent and the real "
                 "returns they occluded restored (the paper's ground-truth method)");

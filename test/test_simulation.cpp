@@ -183,19 +183,54 @@ TEST (Random, PortableAndIndependentStreams)
   EXPECT_NEAR (std::sqrt (s2 / n - (s / n) * (s / n)), 1.0, 0.01);
 }
 
-TEST (Vlp16, RayPatternAndNearestRay)
+TEST (Lidar, Vlp16RayPatternAndNearestRay)
 {
-  Vlp16 sensor;
+  Lidar sensor;
+  const auto dirs = sensor.directions (0);
   EXPECT_EQ (sensor.rays (), 16 * 1800);
   // laser 0 is -15 deg, laser 15 is +15 deg
-  EXPECT_NEAR (std::asin (sensor.direction (0).z ()) * 180.0 / M_PI, -15.0, 1e-4);
-  EXPECT_NEAR (std::asin (sensor.direction (15).z ()) * 180.0 / M_PI, 15.0, 1e-4);
+  EXPECT_NEAR (std::asin ((*dirs)[0].z ()) * 180.0 / M_PI, -15.0, 1e-4);
+  EXPECT_NEAR (std::asin ((*dirs)[15].z ()) * 180.0 / M_PI, 15.0, 1e-4);
   int ray;
   double range;
-  ASSERT_TRUE (sensor.nearestRay (Eigen::Vector3d (10, 0, 0), ray, range));
+  ASSERT_TRUE (sensor.nearestRay (Eigen::Vector3d (10, 0, 0), *dirs, ray, range));
   EXPECT_TRUE (ray % 16 == 7 || ray % 16 == 8);   // -1 and +1 deg lasers are equally near 0 deg
-  EXPECT_FALSE (sensor.nearestRay (Eigen::Vector3d (10, 0, 5), ray, range));   // 26.6 deg up
-  EXPECT_FALSE (sensor.nearestRay (Eigen::Vector3d (120, 0, 0), ray, range));  // beyond 100 m
+  EXPECT_FALSE (sensor.nearestRay (Eigen::Vector3d (10, 0, 5), *dirs, ray, range));   // 26.6 deg up
+  EXPECT_FALSE (sensor.nearestRay (Eigen::Vector3d (120, 0, 0), *dirs, ray, range));  // beyond 100 m
+  EXPECT_EQ (sensor.directions (7), dirs);  // the same every turn
+}
+
+// Every model: the nearest ray to one of its own directions is that direction; spinning tables
+// are the published ones; non-repetitive patterns fire other directions every scan.
+TEST (Lidar, EveryModelFindsItsOwnRaysAndOnlyNonRepetitiveOnesChange)
+{
+  for (const std::string &name : LidarModel::names ())
+  {
+    SCOPED_TRACE (name);
+    const Lidar sensor (LidarModel::named (name));
+    const auto a = sensor.directions (0), b = sensor.directions (1);
+    ASSERT_EQ (static_cast<int> (a->size ()), sensor.rays ());
+    for (int k = 0; k < sensor.rays (); k += 997)
+    {
+      int ray;
+      double range;
+      ASSERT_TRUE (sensor.nearestRay (20.0 * (*a)[k].cast<double> (), *a, ray, range)) << k;
+      EXPECT_GT ((*a)[ray].dot ((*a)[k]), 1.0f - 1e-6f) << k;  // itself, or one on top of it
+      EXPECT_NEAR (range, 20.0, 1e-4);
+    }
+    std::size_t same = 0;
+    for (std::size_t k = 0; k < a->size (); ++k)
+      same += (*a)[k].isApprox ((*b)[k], 1e-6f);
+    EXPECT_EQ (same == a->size (), sensor.repeats ());
+  }
+  const LidarModel vlp32 = LidarModel::named ("vlp32"), hdl64 = LidarModel::named ("hdl64");
+  EXPECT_EQ (vlp32.elevations_deg.size (), 32u);
+  EXPECT_EQ (*std::min_element (vlp32.elevations_deg.begin (), vlp32.elevations_deg.end ()), -25.0);
+  EXPECT_EQ (*std::max_element (vlp32.elevations_deg.begin (), vlp32.elevations_deg.end ()), 15.0);
+  EXPECT_EQ (hdl64.elevations_deg.size (), 64u);
+  EXPECT_NEAR (hdl64.elevations_deg[1] - hdl64.elevations_deg[0], -1.0 / 3.0, 1e-12);
+  EXPECT_NEAR (hdl64.elevations_deg[63] - hdl64.elevations_deg[62], -0.5, 1e-12);
+  EXPECT_THROW (LidarModel::named ("hdl32"), std::invalid_argument);
 }
 
 TEST (Scene, ThinWireIsHitByTheBeamFootprint)

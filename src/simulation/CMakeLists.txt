@@ -5,6 +5,7 @@ add_library(arcfilter_simulation
   scene.cpp
   environment.cpp
   models.cpp
+  lidar.cpp
   simulator.cpp
 )
 add_library(arcfilter::simulation ALIAS arcfilter_simulation)

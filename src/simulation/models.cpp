@@ -1,9 +1,8 @@
-// Flight, arc particles and the VLP-16 sensor model (no PCL here: these compile fast).
+// Flight and arc particles (no PCL here: these compile fast).
 #include <arcfilter/point_types.h>
 #include <arcfilter/simulation/arc_model.h>
 #include <arcfilter/simulation/flight.h>
 #include <arcfilter/simulation/random.h>
-#include <arcfilter/simulation/vlp16.h>
 
 #include <algorithm>
 #include <cmath>
@@ -47,13 +46,25 @@ phaseName (FlightPhase phase)
 }
 
 Eigen::Matrix3d
-Flight::mountRotation ()
+Flight::mountRotation (const std::string &mount)
 {
-  // sensor x -> body x (nose), sensor y -> body -z, sensor z (spin axis) -> body y (left)
   Eigen::Matrix3d m;
-  m << 1, 0, 0,
-       0, 0, 1,
-       0, -1, 0;
+  if (mount == "side")  // sensor x -> body x (nose), sensor y -> body -z, sensor z (spin axis) -> body y (left)
+    m << 1, 0, 0,
+         0, 0, 1,
+         0, -1, 0;
+  else if (mount == "upright")  // the sensor's frame is the body's
+    m.setIdentity ();
+  else if (mount == "inverted")  // upside down under the drone: sensor z -> body -z, y -> -y
+    m << 1, 0, 0,
+         0, -1, 0,
+         0, 0, -1;
+  else if (mount == "down")  // looking down: sensor x (a forward-looking scanner's axis) -> body -z, z -> body x
+    m << 0, 0, 1,
+         0, 1, 0,
+         -1, 0, 0;
+  else
+    throw std::invalid_argument ("unknown mount '" + mount + "' (expected side, upright, inverted or down)");
   return m;
 }
 
@@ -88,7 +99,7 @@ Flight::addHover (FlightPhase phase, double seconds)
 }
 
 Flight::Flight (const Plan &plan, double speed, double duration, std::uint64_t seed)
-  : plan_ (plan), speed_ (speed), duration_ (duration)
+  : plan_ (plan), mount_ (mountRotation (plan.mount)), speed_ (speed), duration_ (duration)
 {
   if (!(speed > 0.0))
     throw std::invalid_argument ("flight speed must be > 0");
@@ -193,7 +204,7 @@ Flight::poseAt (double t) const
                                 Eigen::AngleAxisd (roll, Eigen::Vector3d::UnitX ())).toRotationMatrix ();
   Pose pose;
   pose.translation = p;
-  pose.rotation = Eigen::Quaterniond (body * mountRotation ()).normalized ();
+  pose.rotation = Eigen::Quaterniond (body * mount_).normalized ();
   return pose;
 }
 
@@ -301,82 +312,5 @@ ArcModel::meanLifetimeScans () const
   return s > 0.0 ? m / s : 0.0;
 }
 
-// ---------------------------------------------------------------- Vlp16
-Vlp16::Vlp16 (const Parameters &params) : params_ (params)
-{
-  if (params_.lasers <= 0 || params_.azimuth_step_deg <= 0.0)
-    throw std::invalid_argument ("bad VLP-16 parameters");
-  columns_ = static_cast<int> (std::lround (360.0 / params_.azimuth_step_deg));
-  directions_.resize (static_cast<std::size_t> (columns_) * params_.lasers);
-  for (int c = 0; c < columns_; ++c)
-    for (int l = 0; l < params_.lasers; ++l)
-    {
-      const double az = c * params_.azimuth_step_deg * kDeg;
-      const double el = (params_.min_elevation_deg + l * params_.elevation_step_deg) * kDeg;
-      directions_[static_cast<std::size_t> (c) * params_.lasers + l] =
-          Eigen::Vector3d (std::cos (el) * std::cos (az), std::cos (el) * std::sin (az), std::sin (el)).cast<float> ();
-    }
-}
-
-void
-Vlp16::scan (const Scene &scene, const Pose &pose, Random &rng, std::vector<BeamReturn> &beams) const
-{
-  beams.assign (directions_.size (), BeamReturn ());
-  const Eigen::Matrix3f R = pose.rotation.toRotationMatrix ().cast<float> ();
-  const Eigen::Vector3f o = pose.translation.cast<float> ();
-  const float max_range = static_cast<float> (params_.max_range);
-  const float aperture = static_cast<float> (params_.aperture);
-  const float half_div = static_cast<float> (0.5 * params_.divergence);
-  const double s = params_.speckle;
-  for (std::size_t k = 0; k < directions_.size (); ++k)
-  {
-    const Eigen::Vector3f d = R * directions_[k];
-    RayHit hit;
-    if (!scene.intersect (o, d, max_range, aperture, half_div, hit))
-      continue;
-    double range = hit.range;
-    if (hit.material == Material::Foliage)
-      range += params_.foliage_depth * rng.uniform ();
-    const double refl = hit.reflectance * std::exp (s * rng.normal () - 0.5 * s * s);
-    const double p = IntensityModel::power (refl, hit.cos_incidence, range, hit.coverage);
-    if (!(rng.uniform () < intensity_.detectionProbability (p)))
-      continue;
-    const double measured = range + params_.range_noise * rng.normal ();
-    if (measured < params_.min_range || measured > params_.max_range)
-      continue;
-    beams[k].range = static_cast<float> (measured);
-    beams[k].intensity = intensity_.intensity (p);
-    beams[k].label = LABEL_REAL;
-  }
-}
-
-bool
-Vlp16::inView (const Eigen::Vector3d &p) const
-{
-  const double r = p.norm ();
-  if (r < params_.min_range || r > params_.max_range)
-    return false;
-  const double el = std::asin (std::clamp (p.z () / r, -1.0, 1.0)) / kDeg;
-  const double lo = params_.min_elevation_deg - 0.5 * params_.elevation_step_deg;
-  const double hi = params_.min_elevation_deg + (params_.lasers - 0.5) * params_.elevation_step_deg;
-  return el >= lo && el < hi;
-}
-
-bool
-Vlp16::nearestRay (const Eigen::Vector3d &p, int &ray, double &range) const
-{
-  if (!inView (p))
-    return false;
-  range = p.norm ();
-  const double el = std::asin (std::clamp (p.z () / range, -1.0, 1.0)) / kDeg;
-  const int laser = std::clamp (static_cast<int> (std::lround ((el - params_.min_elevation_deg) / params_.elevation_step_deg)),
-                                0, params_.lasers - 1);
-  double az = std::atan2 (p.y (), p.x ()) / kDeg;
-  if (az < 0.0)
-    az += 360.0;
-  const int col = static_cast<int> (std::lround (az / params_.azimuth_step_deg)) % columns_;
-  ray = col * params_.lasers + laser;
-  return true;
-}
 }
 }

@@ -25,7 +25,7 @@ namespace
   inline double quantize (double v, double q) { return std::round (v / q) * q; }
 }
 
-Simulator::Simulator (const SimulationConfig &config) : config_ (config)
+Simulator::Simulator (const SimulationConfig &config) : config_ (config), sensor_ (LidarModel::named (config.sensor))
 {
   if (config_.environment < 1 || config_.environment > 3)
     throw std::invalid_argument ("--env must be 1, 2 or 3");
@@ -54,6 +54,10 @@ Simulator::Simulator (const SimulationConfig &config) : config_ (config)
   plan.hover_clearance = env.getId () == 2 ? 1.0 : 1.2;
   const Environment *e = environment_.get ();
   plan.conductor_height = [e] (double x) { return e->targetWireHeight (x) + 0.0165; };
+  if (config_.mount.empty ())
+    config_.mount = config_.sensor == "vlp16" ? "side" : config_.sensor == "mid360" ? "inverted"
+                  : config_.sensor == "avia" ? "down" : "upright";
+  plan.mount = config_.mount;
   flight_ = std::make_shared<Flight> (plan, config_.speed, scans_ * kScanPeriod, config_.seed);
 }
 
@@ -97,7 +101,8 @@ Simulator::simulateScan (int index) const
 
   std::vector<BeamReturn> beams;
   Random rng (config_.seed, kStreamScan | static_cast<std::uint64_t> (index));
-  sensor_.scan (environment_->getScene (), out.pose, rng, beams);
+  const auto dirs = sensor_.directions (index);
+  sensor_.scan (environment_->getScene (), out.pose, *dirs, rng, beams);
   std::vector<std::uint64_t> ids (beams.size (), 0);
 
   if (config_.arcs)
@@ -110,10 +115,11 @@ Simulator::simulateScan (int index) const
       const Eigen::Vector3d ps = pose.toSensor (p);
       int ray;
       double range;
-      if (!sensor_.nearestRay (ps, ray, range))
+      const auto slot_dirs = slot == index ? dirs : sensor_.directions (slot);
+      if (!sensor_.nearestRay (ps, *slot_dirs, ray, range))
         return false;
       // visible: nothing real in front of it along its ray
-      const Eigen::Vector3f d = (pose.rotation.cast<float> () * sensor_.direction (ray));
+      const Eigen::Vector3f d = (pose.rotation.cast<float> () * (*slot_dirs)[ray]);
       RayHit hit;
       return !scene.intersect (pose.translation.cast<float> (), d, static_cast<float> (range), 0.005f, 1.5e-3f, hit);
     };
@@ -125,12 +131,12 @@ Simulator::simulateScan (int index) const
       const Eigen::Vector3d ps = out.pose.toSensor (arc_model_->positionAt (a, index));
       int ray;
       double range;
-      if (!sensor_.nearestRay (ps, ray, range))
+      if (!sensor_.nearestRay (ps, *dirs, ray, range))
         continue;
       Random prng (config_.seed, kStreamArcObservation ^ (a.id << 4) ^ static_cast<std::uint64_t> (index - a.birth_scan));
       const double refl = a.reflectance * std::exp (0.2 * prng.normal () - 0.02);
       const double p = IntensityModel::power (refl, a.cos_incidence, range);
-      const double measured = range + sensor_.getParameters ().range_noise * prng.normal ();
+      const double measured = range + sensor_.getModel ().range_noise * prng.normal ();
       if (!(prng.uniform () < im.detectionProbability (p)))
         continue;
       BeamReturn &b = beams[ray];
@@ -153,7 +159,7 @@ Simulator::simulateScan (int index) const
     const BeamReturn &b = beams[k];
     if (!(b.range > 0.f))
       continue;
-    const Eigen::Vector3f p = sensor_.direction (static_cast<int> (k)) * b.range;
+    const Eigen::Vector3f p = (*dirs)[k] * b.range;
     cloud.points.emplace_back (p.x (), p.y (), p.z (), b.intensity, b.label);
     if (b.label == LABEL_ARC)
     {
@@ -239,7 +245,7 @@ Simulator::manifest (const std::vector<ScanSummary> &summaries) const
   const Environment &env = *environment_;
   const auto v3 = [] (const Eigen::Vector3d &v) { return json::array ({v.x (), v.y (), v.z ()}); };
   const ArcModel::Parameters &ap = arc_model_->getParameters ();
-  const Vlp16::Parameters &sp = sensor_.getParameters ();
+  const LidarModel &sp = sensor_.getModel ();
   json j;
   j["generator"] = "pcd_simulate";
   j["format_version"] = 1;
@@ -253,15 +259,29 @@ Simulator::manifest (const std::vector<ScanSummary> &summaries) const
                       {"table3_points_per_scan", env.getTargetPointsPerScan ()},
                       {"contact_point", v3 (env.getContactPoint ())},
                       {"home", v3 (env.getHome ())}};
-  j["sensor"] = {{"model", "Velodyne VLP-16 (vertical mount, spin axis horizontal)"},
-                 {"lasers", sp.lasers},
-                 {"elevation_deg", {sp.min_elevation_deg, sp.min_elevation_deg + (sp.lasers - 1) * sp.elevation_step_deg}},
-                 {"azimuth_step_deg", sp.azimuth_step_deg},
+  j["sensor"] = {{"model", sp.name},
+                 {"description", sp.description},
+                 {"mount", config_.mount},
                  {"rate_hz", 1.0 / kScanPeriod},
                  {"max_range_m", sp.max_range},
                  {"min_range_m", sp.min_range},
                  {"range_noise_m", sp.range_noise},
                  {"divergence_rad", sp.divergence}};
+  if (sp.pattern == LidarModel::Pattern::Spinning)
+  {
+    j["sensor"]["pattern"] = "spinning";
+    j["sensor"]["lasers"] = sp.elevations_deg.size ();
+    j["sensor"]["elevations_deg"] = sp.elevations_deg;
+    j["sensor"]["azimuth_step_deg"] = sp.azimuth_step_deg;
+    if (!sp.azimuth_offsets_deg.empty ())
+      j["sensor"]["azimuth_offsets_deg"] = sp.azimuth_offsets_deg;
+  }
+  else
+  {
+    j["sensor"]["pattern"] = sp.pattern == LidarModel::Pattern::Rosette ? "rosette (non-repetitive)" : "band (non-repetitive)";
+    j["sensor"]["points_per_scan"] = sp.points_per_scan;
+    j["sensor"]["lines"] = sp.lines;
+  }
   j["flight"] = {{"speed_mps", config_.speed},
                  {"scans", scans_},
                  {"duration_s", scans_ * kScanPeriod},
@@ -342,26 +362,15 @@ Simulator::writeSequence (const std::string &directory, const std::function<void
     {
       std::snprintf (name, sizeof (name), "%06d.pcd", s.index);
       const std::string path = (fs::path (directory) / name).string ();
-      int rc = -1;
       try
       {
-        if (s.cloud.empty ())
-          rc = -1;
-        else
-        {
-          // Full-precision VIEWPOINT (PCL's writer rounds it to 6 digits).
-          arcfilter::writePcdBinary (path, s.cloud);
-          rc = 0;
-        }
+        // Full-precision VIEWPOINT (PCL's writer rounds it to 6 digits). A scan that saw nothing
+        // (a scanner looking down from its pad, inside its minimum range) is an empty PCD.
+        arcfilter::writePcdBinary (path, s.cloud);
       }
       catch (const std::exception &e)
       {
         error = "cannot write '" + path + "': " + e.what ();
-        return false;
-      }
-      if (rc != 0)
-      {
-        error = "cannot write '" + path + "'";
         return false;
       }
       summaries.push_back (summarize (s));

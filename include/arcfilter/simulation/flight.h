@@ -37,8 +37,9 @@ namespace arcfilter
       * dwells on it for whatever time the requested duration leaves; a requested duration shorter
       * than the mission simply ends the sequence early.
       *
-      * The sensor is a VLP-16 mounted vertically: its spin axis (sensor z) is the drone's lateral
-      * axis, its x axis the drone's nose, so it sweeps the drone's vertical x-z plane. Small
+      * The sensor's mount is Plan::mount; the paper's is "side": the VLP-16's spin axis (sensor z)
+      * is the drone's lateral axis, its x axis the drone's nose, so it sweeps the drone's vertical
+      * x-z plane. Small
       * seeded roll/pitch/heave oscillations emulate wind. Orientation: world z up.
       */
     class Flight
@@ -54,6 +55,7 @@ namespace arcfilter
           double sensor_height = 0.35;          ///< sensor height above the conductor when landed
           double inspection_length = 10.0;      ///< rolling distance along +x
           std::function<double (double)> conductor_height;   ///< target conductor z(x)
+          std::string mount = "side";           ///< see mountRotation()
         };
 
         /** \brief A flight of \a duration seconds at \a speed m/s; \a seed drives the wind. */
@@ -71,8 +73,11 @@ namespace arcfilter
         inline double getMissionDuration () const { return mission_duration_; }
         /** \brief Cruise speed. */
         inline double getSpeed () const { return speed_; }
-        /** \brief Rotation from the sensor frame to the drone body frame (vertical mount). */
-        static Eigen::Matrix3d mountRotation ();
+        /** \brief Rotation from the sensor frame to the drone body frame of \a mount: side (the
+          * paper's VLP-16: spin axis along the drone's lateral axis), upright (spin axis up),
+          * inverted (upside down under the drone), down (a forward-looking scanner looking down).
+          * \throws std::invalid_argument for another name. */
+        static Eigen::Matrix3d mountRotation (const std::string &mount = "side");
 
       private:
         struct Leg
@@ -88,6 +93,7 @@ namespace arcfilter
         const Leg &legAt (double t) const;
 
         Plan plan_;
+        Eigen::Matrix3d mount_;
         double speed_, duration_, mission_duration_ = 0.0;
         std::vector<Leg> legs_;
         double wind_phase_[6];

@@ -4,7 +4,7 @@
 #include <arcfilter/simulation/arc_model.h>
 #include <arcfilter/simulation/environment.h>
 #include <arcfilter/simulation/flight.h>
-#include <arcfilter/simulation/vlp16.h>
+#include <arcfilter/simulation/lidar.h>
 
 #include <nlohmann/json.hpp>
 #include <pcl/point_cloud.h>
@@ -35,6 +35,10 @@ namespace arcfilter
         * observed arc points reproduce Table I's standard deviations (13.77, 12.29, 8.81). */
       Eigen::Vector3d arc_stddev = Eigen::Vector3d (12.0, 20.0, 8.5);
       int threads = 1;              ///< worker threads for multi-scan calls (results do not depend on it)
+      std::string sensor = "vlp16"; ///< LidarModel::named()
+      /// Flight::mountRotation(); empty: the sensor's usual one (vlp16: side, the paper's; other
+      /// spinning sensors: upright; mid360: inverted; avia: down)
+      std::string mount;
     };
 
     /** \brief One simulated scan. */
@@ -66,7 +70,7 @@ namespace arcfilter
 
     /** \brief A power-line LiDAR flight with ground-truth arc labels.
       *
-      * Wires an Environment (scene), a Flight (poses), a Vlp16 (ray casting) and an ArcModel.
+      * Wires an Environment (scene), a Flight (poses), a Lidar (ray casting) and an ArcModel.
       * Each scan is a pure function of (config, index): scans can be made in any order and in
       * parallel with identical results.
       *
@@ -119,7 +123,7 @@ namespace arcfilter
         /** \brief The flight. */
         inline const Flight &getFlight () const { return *flight_; }
         /** \brief The sensor. */
-        inline const Vlp16 &getSensor () const { return sensor_; }
+        inline const Lidar &getSensor () const { return sensor_; }
         /** \brief The arc model. */
         inline const ArcModel &getArcModel () const { return *arc_model_; }
         /** \brief Scan period (0.1 s). */
@@ -133,7 +137,7 @@ namespace arcfilter
         std::shared_ptr<Environment> environment_;
         std::shared_ptr<Flight> flight_;
         std::shared_ptr<ArcModel> arc_model_;
-        Vlp16 sensor_;
+        Lidar sensor_;
     };
   }
 }
