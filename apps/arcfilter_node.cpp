@@ -312,15 +312,6 @@ namespace
           {
             first_cpu_ms_ = cpuMs ();
             origin_ = arcfilter::localOrigin (*scan, o_.cfg.world_frame);
-            // The sensor's steps and axis, from its first cloud, for what the parameters did not give.
-            if (arcfilter::needsSensorGeometry (o_.cfg.filter))
-            {
-              arcfilter::SensorGeometry g;
-              const std::string use = arcfilter::applySensorGeometry (*scan, o_.cfg.world_frame, *origin_, o_.cfg.filter, g);
-              filter_ = arcfilter::makeFilter (o_.cfg.filter);
-              ROS_INFO ("arcfilter_node: sensor: azimuth step %g deg, ring spacing %g deg (%s)",
-                        o_.cfg.filter.azimuth_resolution_deg, o_.cfg.filter.elevation_step_deg, use.c_str ());
-            }
             if (!o_.cfg.map_path.empty ())
               try
               {
@@ -331,6 +322,22 @@ namespace
                 fatal_ = e.what ();
                 return true;
               }
+          }
+          // The sensor's steps and axis, for what the parameters did not give: from the first cloud
+          // with returns enough to measure, among the first 20 (as pcd_filter).
+          if (geometry_tries_ < 20 && arcfilter::needsSensorGeometry (o_.cfg.filter))
+          {
+            arcfilter::SensorGeometry g;
+            arcfilter::FilterConfig trial = o_.cfg.filter;
+            const std::string use = arcfilter::applySensorGeometry (*scan, o_.cfg.world_frame, *origin_, trial, g);
+            if (g.measured || ++geometry_tries_ == 20)
+            {
+              geometry_tries_ = 20;
+              o_.cfg.filter = trial;
+              filter_ = arcfilter::makeFilter (o_.cfg.filter);
+              ROS_INFO ("arcfilter_node: sensor: azimuth step %g deg, ring spacing %g deg (%s)",
+                        o_.cfg.filter.azimuth_resolution_deg, o_.cfg.filter.elevation_step_deg, use.c_str ());
+            }
           }
           arcfilter::toWorldFrame (*scan, o_.cfg.world_frame, *world, *origin_);
         }
@@ -440,6 +447,7 @@ namespace
       std::unique_ptr<arcfilter::OctoMapBatchSink> sink_;
       std::string world_frame_;
       std::optional<Eigen::Vector3d> origin_;
+      int geometry_tries_ = 0;
       std::deque<Pending> pending_;
       std::vector<std::pair<sensor_msgs::PointCloud2::ConstPtr, pcl::PointCloud<arcfilter::PointXYZIL>::Ptr>> held_;
       std::string fatal_;

@@ -68,7 +68,7 @@ def write_summary(script, rows):
     sync_readme()
 
 
-ORDER = ["demo.sh", "accuracy.py", "real_data.py", "reproduce_paper.py", "bench.py", "threads_speedup.py", "bag_speed.py",
+ORDER = ["demo.sh", "accuracy.py", "sensors.py", "real_data.py", "reproduce_paper.py", "bench.py", "threads_speedup.py", "bag_speed.py",
          "long_run.py"]
 
 

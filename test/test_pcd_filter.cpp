@@ -1181,3 +1181,42 @@ TEST (PcdFilter, TheSensorsGeometryIsMeasuredWhenNotGiven)
   // Rounding in the turn may move a point across a voxel face: a handful may differ.
   EXPECT_NEAR (static_cast<double> (kept_turned), static_cast<double> (kept_auto), 0.05 * removed + 2);
 }
+
+// Flights of other simulated sensors: pcd_filter, given no sensor option, measures each from its
+// scans as the model built it, and a pattern without rings gets no ring rule.
+TEST (PcdFilter, EachSimulatedSensorIsMeasuredAsItsModelBuiltIt)
+{
+  Fixture fx;
+  struct Want { const char *sensor; const char *pattern; double da, de_p90; };
+  // da: the model's azimuth step; de: R8's window, the gap 90 % of returns have to their nearest
+  // ring (the VLP-32C's 2.467 deg is its table's gap from -11.31 to -8.843 deg).
+  for (const Want &w : {Want{"vlp32", "rings", 0.2, 2.47}, Want{"hdl64", "rings", 0.17, 0.5},
+                        Want{"os1-64", "rings", 360.0 / 1024, 45.0 / 63}, Want{"mid360", "no rings", 0, 0},
+                        Want{"avia", "no rings", 0, 0}})
+  {
+    SCOPED_TRACE (w.sensor);
+    const fs::path in = fx.dir / w.sensor;
+    auto r = fx.runExe (PCD_SIMULATE_EXE, std::string ("--sensor ") + w.sensor + " --scans 40 -q -o " + in.string ());
+    ASSERT_EQ (r.rc, 0) << r.err;
+    const fs::path json = fx.dir / (std::string (w.sensor) + ".json");
+    r = fx.run (in.string () + " -q --metrics " + json.string ());
+    ASSERT_EQ (r.rc, 0) << r.err;
+    const auto j = loadJson (json);
+    const auto &g = j["sensor_geometry"];
+    EXPECT_EQ (g["pattern"], w.pattern) << g.dump ();
+    if (std::string (w.pattern) == "rings")
+    {
+      EXPECT_NEAR (j["filter"]["azimuth_resolution_deg"].get<double> (), w.da, 0.001);
+      EXPECT_NEAR (j["filter"]["ring_spacing_deg"].get<double> (), w.de_p90, 0.01);
+      EXPECT_TRUE (j["filter"]["rules"]["R8_ring_support"].get<bool> ());
+    }
+    else
+    {
+      EXPECT_FALSE (j["filter"]["rules"]["R8_ring_support"].get<bool> ());
+      EXPECT_GT (j["filter"]["azimuth_resolution_deg"].get<double> (), 0.05);  // the spacing between returns
+    }
+  }
+  // The Avia looks down from its pad at first, inside its minimum range: the first scans are
+  // empty, and the geometry comes from the first that has returns.
+  EXPECT_GT (loadJson (fx.dir / "avia.json")["sensor_geometry"]["scan"].get<int> (), 0);
+}

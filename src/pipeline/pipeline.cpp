@@ -123,8 +123,11 @@ namespace arcfilter
     // at 0.2 deg is filtered exactly as one given 0.2.
     if (!f.azimuth_given)
       f.azimuth_resolution_deg = std::round (measured.azimuth_step_deg * 1000.0) / 1000.0;
+    // R8 looks for the nearest ring above or below a return: its window takes the gap that 90 %
+    // of returns have to their nearest ring, so that a sensor's sparse rings (a VLP-32C's top,
+    // an HDL-64E's lower block) are bridged as its dense ones are.
     if (!f.ring_spacing_given && f.type == "ratf")
-      f.elevation_step_deg = std::round (measured.ring_spacing_deg * 100.0) / 100.0;
+      f.elevation_step_deg = std::round (measured.ring_spacing_p90_deg * 100.0) / 100.0;
     // A tilt below half a degree moves the elevations of R8's neighbours (a few steps apart in
     // azimuth) by thousandths of a degree: the sensor's own z is kept.
     if (f.type == "ratf" && measured.tilt_deg >= 0.5)
@@ -205,8 +208,34 @@ namespace arcfilter
             origin = localOrigin (first, cfg.world_frame);
           if (measure)
           {
-            m.geometry_use = applySensorGeometry (first, cfg.world_frame, origin, filter_cfg, m.geometry);
-            m.geometry_scan = first.index;
+            // From the first scan with returns enough to measure (a scanner looking down from its
+            // pad may see nothing at first), among the first 20.
+            Scan later;
+            for (std::size_t j = i; j < std::min (reader.size (), i + 20); ++j)
+              try
+              {
+                const Scan *s = &first;
+                if (j > i)
+                {
+                  reader.read (j, later, bytes);
+                  s = &later;
+                }
+                FilterConfig trial = cfg.filter;
+                m.geometry_use = applySensorGeometry (*s, cfg.world_frame, origin, trial, m.geometry);
+                m.geometry_scan = s->index;
+                if (m.geometry.measured || j + 1 == std::min (reader.size (), i + 20))
+                {
+                  filter_cfg.azimuth_resolution_deg = trial.azimuth_resolution_deg;
+                  filter_cfg.elevation_step_deg = trial.elevation_step_deg;
+                  std::copy (trial.spin_axis, trial.spin_axis + 3, filter_cfg.spin_axis);
+                  filter_cfg.ratf_ring_support = trial.ratf_ring_support;
+                  filter_cfg.ratf_free_space = trial.ratf_free_space;
+                  break;
+                }
+              }
+              catch (const InputError &)
+              {
+              }
             m.filter.azimuth_resolution_deg = filter_cfg.azimuth_resolution_deg;
             m.filter.elevation_step_deg = filter_cfg.elevation_step_deg;
             std::copy (filter_cfg.spin_axis, filter_cfg.spin_axis + 3, m.filter.spin_axis);

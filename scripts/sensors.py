@@ -1,0 +1,145 @@
+#!/usr/bin/env python3
+"""Every filter on simulated flights of every simulated sensor (method: docs/accuracy.md).
+
+Python 3 stdlib only. For each sensor of pcd_simulate --sensor (its usual mount), one flight of
+environment 1 (seed 1, --scans scans), scored at voxel level (1 m, positive = arc) within 50 m of
+the sensor and at full range, with each filter at its defaults: no sensor option is given, so
+ratf and DROR run on the geometry pcd_filter measures from the first scan. The row "ratf, VLP-16
+geometry given" passes --azimuth-resolution 0.2 --ring-spacing 2, the values ratf assumed before
+it measured them.
+
+Usage: python3 scripts/sensors.py [--build build] [--work /tmp/arcfilter-sensors] [--scans 400]
+           [--sensors ...] [--filters ...]
+Keeps every score in WORK/results.json (a rerun only adds what is missing); writes
+OUT/sensors.md and its rows of OUT/summary.md (OUT: docs/results).
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+from accuracy import crop_dir, run
+from script_common import ROOT, git_commit, machine, write_summary
+
+SENSORS = ['vlp16', 'vlp32', 'hdl64', 'os1-64', 'os1-128', 'mid360', 'avia']
+FILTERS = {
+    'ratf': ['--filter', 'ratf'],
+    'ratf, VLP-16 geometry given': ['--filter', 'ratf', '--azimuth-resolution', '0.2', '--ring-spacing', '2'],
+    'tprf': ['--filter', 'tprf'],
+    'dror': ['--filter', 'dror'],
+    'dsor': ['--filter', 'dsor'],
+    'ror': ['--filter', 'ror'],
+}
+
+
+def score(build, raw, work, args):
+    out = os.path.join(work, 'out')
+    subprocess.run(['rm', '-rf', out])
+    metrics = out + '.json'
+    run([os.path.join(build, 'apps', 'pcd_filter'), raw, '--output-dir', out, '--metrics', metrics, '-q'] + args)
+    ev = json.loads(run([os.path.join(build, 'apps', 'pcd_evaluate'), '--raw', raw, '--filtered', out,
+                         '--resolution', '1', '--json']))
+    m = json.load(open(metrics))
+    subprocess.run(['rm', '-rf', out])
+    return {'voxel': ev['voxel'], 'sensor_geometry': m.get('sensor_geometry'), 'filter': m['filter']}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--build', default=os.path.join(ROOT, 'build'))
+    ap.add_argument('--work', default='/tmp/arcfilter-sensors')
+    ap.add_argument('--out', default=os.path.join(ROOT, 'docs', 'results'))
+    ap.add_argument('--scans', type=int, default=400)
+    ap.add_argument('--sensors', nargs='+', default=SENSORS)
+    ap.add_argument('--filters', nargs='+', default=list(FILTERS))
+    a = ap.parse_args()
+    os.makedirs(a.work, exist_ok=True)
+    resfile = os.path.join(a.work, 'results.json')
+    res = json.load(open(resfile)) if os.path.exists(resfile) else {}
+    for s in a.sensors:
+        raw = os.path.join(a.work, 'sim-%s-%d' % (s, a.scans))
+        if not os.path.isdir(raw):
+            run([os.path.join(a.build, 'apps', 'pcd_simulate'), '--sensor', s, '--env', '1', '--seed', '1',
+                 '--scans', str(a.scans), '--threads', '2', '-o', raw, '-q'])
+        crop = raw + '-50m'
+        if not os.path.isdir(crop):
+            crop_dir(raw, crop, 50.0)
+        for rng, d in (('50', crop), ('full', raw)):
+            for f in a.filters:
+                k = '%s/%s/%s' % (s, rng, f)
+                if k in res:
+                    continue
+                t = time.time()
+                res[k] = score(a.build, d, a.work, FILTERS[f])
+                sys.stderr.write('%s voxel F1 %.1f (%.0f s)\n' % (k, res[k]['voxel']['f1'], time.time() - t))
+                json.dump(res, open(resfile, 'w'), indent=1)
+    prov = {'command': 'python3 scripts/sensors.py ' + ' '.join(sys.argv[1:]), 'commit': git_commit(),
+            'machine': machine(), 'date': time.strftime('%Y-%m-%d')}
+    write_report(res, a, prov)
+
+
+def manifest(a, s):
+    with open(os.path.join(a.work, 'sim-%s-%d' % (s, a.scans), 'manifest.json')) as f:
+        return json.load(f)
+
+
+def write_report(res, a, prov):
+    lines = ['# Every filter on every simulated sensor', '',
+             'Written by `%s` (method: [docs/accuracy.md](../accuracy.md)), commit %s, %s, on %s. One flight of '
+             'environment 1 per sensor (seed 1, %d scans at 10 Hz, the sensor\'s usual mount), voxel F1 %% at 1 m '
+             '(positive = arc); no sensor option given.' % (prov['command'].strip(), prov['commit'], prov['date'],
+                                                            prov['machine'], a.scans), '']
+    for rng, where in (('50', 'returns within 50 m'), ('full', 'full range')):
+        lines += ['### Voxel F1 %%, %s' % where, '',
+                  '| filter | ' + ' | '.join(a.sensors) + ' |', '|---' * (len(a.sensors) + 1) + '|']
+        for f in a.filters:
+            cells = []
+            for s in a.sensors:
+                v = res.get('%s/%s/%s' % (s, rng, f))
+                cells.append('%.1f' % v['voxel']['f1'] if v else '')
+            lines.append('| %s | %s |' % (f, ' | '.join(cells)))
+        lines.append('')
+    lines += ['### ratf at full range: real voxels lost and arc voxels removed', '',
+              '| sensor | mount | points / scan | arc voxels | real voxels lost | arc voxels removed |',
+              '|---|---|---|---|---|---|']
+    for s in a.sensors:
+        v = res.get('%s/full/ratf' % s)
+        if not v:
+            continue
+        m = manifest(a, s)
+        c = v['voxel']
+        lines.append('| %s | %s | %.0f | %d | %d (%.3f %%) | %d (%.1f %%) |' % (
+            m['sensor']['description'], m['sensor']['mount'], m['totals']['mean_points_per_scan'], c['tp'] + c['fn'],
+            c['fp'], 100.0 * c['fp'] / max(1, c['fp'] + c['tn']), c['tp'], 100.0 * c['tp'] / max(1, c['tp'] + c['fn'])))
+    lines += ['', '### The geometry pcd_filter measured (the first scan with returns, ratf at full range)', '',
+              'ratf takes the azimuth step and, for R8, the 90th percentile of the ring spacing.', '',
+              '| sensor | pattern | azimuth step, deg | ring spacing, deg: median (p10-p90) | tilt of the spin axis, deg | used |',
+              '|---|---|---|---|---|---|']
+    for s in a.sensors:
+        v = res.get('%s/full/ratf' % s)
+        g = v and v['sensor_geometry']
+        if not g:
+            continue
+        if g.get('pattern') == 'rings':
+            lines.append('| %s | rings | %.3f | %.3f (%.3f-%.3f) | %.2f | %s |' % (
+                s, g['azimuth_step_deg'], g['ring_spacing_deg'], g['ring_spacing_p10_p90_deg'][0],
+                g['ring_spacing_p10_p90_deg'][1], g['tilt_deg'], g['use']))
+        else:
+            lines.append('| %s | %s | %.3f (spacing) | | | %s |' % (s, g.get('pattern', ''), g.get('spacing_deg', 0.0), g['use']))
+    os.makedirs(a.out, exist_ok=True)
+    with open(os.path.join(a.out, 'sensors.md'), 'w') as f:
+        f.write('\n'.join(lines) + '\n')
+    rows = []
+    for rng, where in (('50', 'within 50 m'), ('full', 'full range')):
+        got = [(s, res.get('%s/%s/ratf' % (s, rng))) for s in a.sensors]
+        if all(v for _, v in got):
+            rows.append(('voxel F1 of ratf by simulated sensor, %s: %s' % (where, ' / '.join(s for s, _ in got)),
+                         ' / '.join('%.1f %%' % v['voxel']['f1'] for _, v in got),
+                         'env 1, seed 1, %d scans per sensor' % a.scans, '`python3 scripts/sensors.py`'))
+    write_summary('sensors.py', rows)
+
+
+if __name__ == '__main__':
+    main()
