@@ -13,6 +13,26 @@ namespace
 {
   constexpr double kDeg = M_PI / 180.0;
 
+  // The return along unit direction \a d from a sensor at the origin of a box room (|x| <= 12,
+  // -3 <= y <= 20, -1.5 <= z <= 6 m), its range off by \a noise.
+  PointXYZIL
+  roomReturn (const Eigen::Vector3d &d, double noise)
+  {
+    const double lo[3] = {-12.0, -3.0, -1.5}, hi[3] = {12.0, 20.0, 6.0};
+    double t = 1e9;
+    for (int k = 0; k < 3; ++k)
+      if (d[k] > 1e-9)
+        t = std::min (t, hi[k] / d[k]);
+      else if (d[k] < -1e-9)
+        t = std::min (t, lo[k] / d[k]);
+    const Eigen::Vector3d p = (t + noise) * d;
+    PointXYZIL q;
+    q.x = static_cast<float> (p.x ());
+    q.y = static_cast<float> (p.y ());
+    q.z = static_cast<float> (p.z ());
+    return q;
+  }
+
   // A spinning sensor inside a box room 3-30 m across with a floor: rings at the given elevations,
   // firings every da_deg (starting at a random phase), each return dropped with probability
   // p_drop, 2 cm range noise; the sensor's spin axis is z of \a mount's frame, and the points are
@@ -34,22 +54,7 @@ namespace
           continue;
         const double az = (phase + c * da_deg) * kDeg, el = e * kDeg;
         const Eigen::Vector3d d = mount * Eigen::Vector3d (std::cos (el) * std::cos (az), std::cos (el) * std::sin (az), std::sin (el));
-        // the room in the world: |x| <= 12, -3 <= y <= 20, -1.5 <= z <= 6
-        double t = 1e9;
-        for (int k = 0; k < 3; ++k)
-        {
-          const double lo[3] = {-12.0, -3.0, -1.5}, hi[3] = {12.0, 20.0, 6.0};
-          if (d[k] > 1e-9)
-            t = std::min (t, hi[k] / d[k]);
-          else if (d[k] < -1e-9)
-            t = std::min (t, lo[k] / d[k]);
-        }
-        const Eigen::Vector3d p = (t + noise (rng)) * d;
-        PointXYZIL q;
-        q.x = static_cast<float> (p.x ());
-        q.y = static_cast<float> (p.y ());
-        q.z = static_cast<float> (p.z ());
-        cloud.push_back (q);
+        cloud.push_back (roomReturn (d, noise (rng)));
       }
     return cloud;
   }
@@ -83,21 +88,7 @@ namespace
       const double h = 17.5 * (std::cos (a1) + std::cos (a2)) + 0.3 * (laser - 2.5);
       const double v = 17.5 * (std::sin (a1) + std::sin (a2)) + 0.1 * laser;
       const Eigen::Vector3d d = Eigen::Vector3d (1.0, std::tan (h * kDeg), std::tan (v * kDeg)).normalized ();
-      double tt = 1e9;
-      for (int k = 0; k < 3; ++k)
-      {
-        const double lo[3] = {-12.0, -3.0, -1.5}, hi[3] = {12.0, 20.0, 6.0};
-        if (d[k] > 1e-9)
-          tt = std::min (tt, hi[k] / d[k]);
-        else if (d[k] < -1e-9)
-          tt = std::min (tt, lo[k] / d[k]);
-      }
-      const Eigen::Vector3d p = (tt + noise (rng)) * d;
-      PointXYZIL q;
-      q.x = static_cast<float> (p.x ());
-      q.y = static_cast<float> (p.y ());
-      q.z = static_cast<float> (p.z ());
-      cloud.push_back (q);
+      cloud.push_back (roomReturn (d, noise (rng)));
     }
     return cloud;
   }

@@ -49,6 +49,27 @@ namespace
   }
 }
 
+namespace
+{
+  // A scanner whose pattern never repeats, so that a still sensor fills its field over time.
+  LidarModel
+  nonRepetitive (const std::string &name, const std::string &description, LidarModel::Pattern pattern, int points,
+                 int lines, double field0, double field1, double max_range, double min_range)
+  {
+    LidarModel m;
+    m.name = name;
+    m.description = description;
+    m.pattern = pattern;
+    m.points_per_scan = points;
+    m.lines = lines;
+    m.field_deg[0] = field0;
+    m.field_deg[1] = field1;
+    m.max_range = max_range;
+    m.min_range = min_range;
+    return m;
+  }
+}
+
 LidarModel
 LidarModel::named (const std::string &name)
 {
@@ -89,36 +110,10 @@ LidarModel::named (const std::string &name)
       m.azimuth_offsets_deg.push_back (std::array<double, 4>{3.1, 0.9, -1.3, -3.1}[b % 4]);
     return m;
   }
-  if (name == "mid360")
-  {
-    // Livox Mid-360: 360 x 59 deg (-7 to 52 deg), 200,000 points/s, 4 lasers; its pattern never
-    // repeats, so that a still sensor fills its field over time.
-    LidarModel m;
-    m.name = name;
-    m.description = "Livox Mid-360 (non-repetitive band)";
-    m.pattern = Pattern::Band;
-    m.points_per_scan = 20000;
-    m.lines = 4;
-    m.field_deg[0] = -7.0;
-    m.field_deg[1] = 52.0;
-    m.max_range = 70.0;
-    m.min_range = 0.1;
-    return m;
-  }
-  if (name == "avia")
-  {
-    // Livox Avia: a non-repetitive rosette about 77 deg across, 240,000 points/s, 6 lasers.
-    LidarModel m;
-    m.name = name;
-    m.description = "Livox Avia (non-repetitive rosette)";
-    m.pattern = Pattern::Rosette;
-    m.points_per_scan = 24000;
-    m.lines = 6;
-    m.field_deg[0] = m.field_deg[1] = 19.3;
-    m.max_range = 190.0;
-    m.min_range = 1.0;
-    return m;
-  }
+  if (name == "mid360")  // Livox Mid-360: 360 x 59 deg (-7 to 52 deg), 200,000 points/s, 4 lasers
+    return nonRepetitive ("mid360", "Livox Mid-360 (non-repetitive band)", Pattern::Band, 20000, 4, -7.0, 52.0, 70.0, 0.1);
+  if (name == "avia")  // Livox Avia: a rosette about 77 deg across, 240,000 points/s, 6 lasers
+    return nonRepetitive ("avia", "Livox Avia (non-repetitive rosette)", Pattern::Rosette, 24000, 6, 19.3, 19.3, 190.0, 1.0);
   throw std::invalid_argument ("unknown sensor '" + name + "' (expected vlp16, vlp32, hdl64, os1-64, os1-128, mid360 or avia)");
 }
 
