@@ -176,9 +176,15 @@ TEST (RegistrationCheck, IdentityPosesOfAMovingCarAreFoundAndGivenPosesAreNotChe
   if (wads.size () < 6 || kitti.size () < 6)
     GTEST_SKIP () << "../shared/data absent";
   auto tolerance = [] (double) { return 0.1; };
+  auto check = [&tolerance] (const SequenceReader &reader) {
+    Scan first;
+    std::string bytes;
+    reader.read (0, first, bytes);
+    return checkRegistration (reader, first, false, Eigen::Vector3d::Zero (), 5, tolerance);
+  };
   // WADS: identity VIEWPOINTs, a car driving in snow.
   SequenceReader w (wads);
-  auto c = checkRegistration (w, false, Eigen::Vector3d::Zero (), 5, tolerance);
+  auto c = check (w);
   EXPECT_EQ (c.verdict, RegistrationCheck::Verdict::Unregistered);
   EXPECT_EQ (c.first, 0u);
   EXPECT_EQ (c.last, 1u);
@@ -186,17 +192,17 @@ TEST (RegistrationCheck, IdentityPosesOfAMovingCarAreFoundAndGivenPosesAreNotChe
   EXPECT_EQ (c.checks, 1u);
   // KITTI's poses move: they are trusted, nothing is measured.
   SequenceReader k (kitti);
-  c = checkRegistration (k, false, Eigen::Vector3d::Zero (), 5, tolerance);
+  c = check (k);
   EXPECT_EQ (c.verdict, RegistrationCheck::Verdict::NotChecked);
   EXPECT_EQ (c.checks, 0u);
   // The same frames given as the car's identity: found.
   std::vector<Pose> identity (kitti.size ());
   k.setPoses (identity);
-  c = checkRegistration (k, false, Eigen::Vector3d::Zero (), 5, tolerance);
+  c = check (k);
   EXPECT_EQ (c.verdict, RegistrationCheck::Verdict::Unregistered);
   // One frame given again and again, as a sensor on a tripod sees the same scene.
   SequenceReader still (std::vector<std::filesystem::path> (6, kitti.front ()));
-  c = checkRegistration (still, false, Eigen::Vector3d::Zero (), 5, tolerance);
+  c = check (still);
   EXPECT_EQ (c.verdict, RegistrationCheck::Verdict::Registered);
   EXPECT_EQ (c.checks, 2u);
   EXPECT_EQ (c.last, 5u);

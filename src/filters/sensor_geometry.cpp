@@ -1,4 +1,5 @@
 #include <arcfilter/filters/sensor_geometry.h>
+#include <arcfilter/filters/impl/radius_count.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -48,7 +49,7 @@ namespace arcfilter
     Eigen::Matrix3d moment = Eigen::Matrix3d::Zero ();
     for (const auto &p : scan)
     {
-      if (!std::isfinite (p.x) || !std::isfinite (p.y) || !std::isfinite (p.z))
+      if (!detail::isFinitePoint (p))
         continue;
       const Eigen::Vector3d v (p.x, p.y, p.z);
       const double r = v.norm ();

@@ -28,7 +28,6 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <sys/resource.h>
@@ -56,13 +55,13 @@ namespace arcfilter
     // Scans back that a filter's decisions draw on: ratf's persistence span, TPRF's buffer; 0 for
     // a filter without memory.
     std::size_t
-    memorySpan (const FilterConfig &c)
+    memorySpan (const FilterConfig &c, pcl::FilterIndices<PointXYZIL> *filter)
     {
       if (c.independent_scans || c.buffer_scans <= 1)
         return 0;
-      if (c.type == "ratf")
-        return static_cast<std::size_t> (std::max (1.0, std::ceil (c.ratf_tau_persist * c.scan_rate - 1e-9)));
-      if (c.type == "tprf")
+      if (const auto *ratf = dynamic_cast<RangeAwareTemporalFilter<PointXYZIL> *> (filter))
+        return ratf->persistenceScans ();
+      if (dynamic_cast<TemporalProbabilisticRadiusFilter<PointXYZIL> *> (filter))
         return c.buffer_scans - 1;
       return 0;
     }
@@ -181,118 +180,105 @@ namespace arcfilter
     m.filter = cfg.filter;
     m.octree_resolution = cfg.octree_resolution;
 
-    // --threads N: one thread reads the next scan while this one is filtered (reading, parsing
-    // and the world transform are about as costly as the filter), N - 1 search. Measured here
-    // this beats giving both threads to the search, whose serial steps leave the second idle.
     const bool prefetch = cfg.filter.threads > 1;
-    FilterConfig filter_cfg = cfg.filter;
-    if (prefetch)
-      filter_cfg.threads -= 1;
-    auto filter = makeFilter (filter_cfg);
 
-    // The local frame, from the first scan that reads (a bad one is reported when its turn comes);
-    // and the sensor's sampling, from that scan too.
-    const bool measure = needsSensorGeometry (cfg.filter);
+    // The first scan that reads (a bad one is reported when its turn comes): the local frame, the
+    // sensor's sampling and the registration check start from it.
+    Scan first;
+    bool have_first = false;
+    std::string bytes;
+    for (std::size_t i = reader.position (); i < reader.size () && !have_first; ++i)
+      try
+      {
+        reader.read (i, first, bytes);
+        have_first = true;
+      }
+      catch (const InputError &)
+      {
+      }
     Eigen::Vector3d origin = Eigen::Vector3d::Zero ();
     if (cfg.origin)
       origin = *cfg.origin;
-    if (!cfg.origin || measure)
+    else if (have_first)
     {
-      Scan first;
-      std::string bytes;
-      for (std::size_t i = reader.position (); i < reader.size (); ++i)
+      origin = localOrigin (first, cfg.world_frame);
+      // No LiDAR reaches 5 km: a pose that far from its own points (a zero VIEWPOINT on
+      // georeferenced points) would make every range, and every range-aware rule, wrong.
+      if (cfg.world_frame && warn)
+      {
+        pcl::PointCloud<PointXYZIL> local;
+        toWorldFrame (first, true, local, origin);
+        for (const auto &p : local)
+          if (std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z))
+          {
+            const double d = (p.getVector3fMap () - local.sensor_origin_.head<3> ()).cast<double> ().norm ();
+            if (d > 5000.0)
+            {
+              char km[32];
+              std::snprintf (km, sizeof km, "%.0f", d / 1000.0);
+              warn (first.path.string () + ": its sensor pose is " + km + " km from its points (--frame world): ranges "
+                    "are measured from the pose, so give the sensor's poses (VIEWPOINT or --poses)");
+            }
+            break;
+          }
+      }
+    }
+    for (int a = 0; a < 3; ++a)
+      m.origin[a] = origin[a];
+
+    // The sensor's sampling, where the user gave none: from the first scan with returns enough to
+    // measure (a scanner looking down from its pad may see nothing at first), among the first 20.
+    if (have_first && needsSensorGeometry (cfg.filter))
+    {
+      Scan later;
+      const std::size_t end = std::min (reader.size (), first.index + 20);
+      for (std::size_t j = first.index; j < end; ++j)
         try
         {
-          reader.read (i, first, bytes);
-          if (!cfg.origin)
-            origin = localOrigin (first, cfg.world_frame);
-          if (measure)
+          if (j > first.index)
+            reader.read (j, later, bytes);
+          const Scan &scan = j > first.index ? later : first;
+          FilterConfig measured = cfg.filter;
+          m.geometry_use = applySensorGeometry (scan, cfg.world_frame, origin, measured, m.geometry);
+          m.geometry_scan = scan.index;
+          if (m.geometry.measured || j + 1 == end)
           {
-            // From the first scan with returns enough to measure (a scanner looking down from its
-            // pad may see nothing at first), among the first 20.
-            Scan later;
-            for (std::size_t j = i; j < std::min (reader.size (), i + 20); ++j)
-              try
-              {
-                const Scan *s = &first;
-                if (j > i)
-                {
-                  reader.read (j, later, bytes);
-                  s = &later;
-                }
-                FilterConfig trial = cfg.filter;
-                m.geometry_use = applySensorGeometry (*s, cfg.world_frame, origin, trial, m.geometry);
-                m.geometry_scan = s->index;
-                if (m.geometry.measured || j + 1 == std::min (reader.size (), i + 20))
-                {
-                  filter_cfg.azimuth_resolution_deg = trial.azimuth_resolution_deg;
-                  filter_cfg.elevation_step_deg = trial.elevation_step_deg;
-                  std::copy (trial.spin_axis, trial.spin_axis + 3, filter_cfg.spin_axis);
-                  filter_cfg.ratf_ring_support = trial.ratf_ring_support;
-                  filter_cfg.ratf_free_space = trial.ratf_free_space;
-                  break;
-                }
-              }
-              catch (const InputError &)
-              {
-              }
-            m.filter.azimuth_resolution_deg = filter_cfg.azimuth_resolution_deg;
-            m.filter.elevation_step_deg = filter_cfg.elevation_step_deg;
-            std::copy (filter_cfg.spin_axis, filter_cfg.spin_axis + 3, m.filter.spin_axis);
-            m.filter.ratf_ring_support = filter_cfg.ratf_ring_support;
-            m.filter.ratf_free_space = filter_cfg.ratf_free_space;
-            filter = makeFilter (filter_cfg);
-          }
-          if (cfg.origin)
+            m.filter = measured;
             break;
-          // No LiDAR reaches 5 km: a pose that far from its own points (a zero VIEWPOINT on
-          // georeferenced points) would make every range, and every range-aware rule, wrong.
-          if (cfg.world_frame && warn)
-          {
-            pcl::PointCloud<PointXYZIL> local;
-            toWorldFrame (first, true, local, origin);
-            for (const auto &p : local)
-              if (std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z))
-              {
-                const double d = (p.getVector3fMap () - local.sensor_origin_.head<3> ()).cast<double> ().norm ();
-                if (d > 5000.0)
-                {
-                  char km[32];
-                  std::snprintf (km, sizeof km, "%.0f", d / 1000.0);
-                  warn (first.path.string () + ": its sensor pose is " + km + " km from its points (--frame world): ranges "
-                        "are measured from the pose, so give the sensor's poses (VIEWPOINT or --poses)");
-                }
-                break;
-              }
           }
-          break;
         }
         catch (const InputError &)
         {
         }
     }
-    for (int a = 0; a < 3; ++a)
-      m.origin[a] = origin[a];
+
+    // --threads N: one thread reads the next scan while this one is filtered (reading, parsing
+    // and the world transform are about as costly as the filter), N - 1 search. Measured here
+    // this beats giving both threads to the search, whose serial steps leave the second idle.
+    FilterConfig filter_cfg = m.filter;
+    if (prefetch)
+      filter_cfg.threads -= 1;
+    auto filter = makeFilter (filter_cfg);
+
     // A filter that remembers earlier scans needs them in one frame. Poses that never change while
     // the scene moves (identity poses from a moving vehicle) would have it match each scan against
     // structure that has since moved on: such scans are judged each on their own.
-    const std::size_t span = memorySpan (cfg.filter);
-    if (!cfg.filter.registered && span > 0)
+    const std::size_t span = memorySpan (m.filter, filter.get ());
+    if (have_first && !cfg.filter.registered && span > 0)
+    {
+      auto *memory_ratf = dynamic_cast<RangeAwareTemporalFilter<PointXYZIL> *> (filter.get ());
+      const double radius = cfg.filter.radius;
+      m.registration = checkRegistration (reader, first, cfg.world_frame, origin, span, [memory_ratf, radius] (double rho) {
+        return memory_ratf ? memory_ratf->supportRadius (rho) : radius;
+      });
+      if (m.registration.verdict == RegistrationCheck::Verdict::Unregistered)
       {
-        auto *memory_ratf = dynamic_cast<RangeAwareTemporalFilter<PointXYZIL> *> (filter.get ());
-        const double radius = cfg.filter.radius;
-        m.registration = checkRegistration (reader, cfg.world_frame, origin, span,
-                                            [memory_ratf, radius] (double rho) {
-                                              return memory_ratf ? memory_ratf->supportRadius (rho) : radius;
-                                            });
-        if (m.registration.verdict == RegistrationCheck::Verdict::Unregistered)
-        {
-          filter_cfg.independent_scans = m.filter.independent_scans = true;
-          filter = makeFilter (filter_cfg);
-          if (warn)
-            warn (registrationWarning (m.registration, reader, cfg.filter.type));
-        }
+        filter_cfg.independent_scans = m.filter.independent_scans = true;
+        filter = makeFilter (filter_cfg);
+        if (warn)
+          warn (registrationWarning (m.registration, reader, cfg.filter.type));
       }
+    }
     auto *tprf = dynamic_cast<TemporalProbabilisticRadiusFilter<PointXYZIL> *> (filter.get ());
     const bool batch = tprf && cfg.filter.batch;
     auto *ratf = dynamic_cast<RangeAwareTemporalFilter<PointXYZIL> *> (filter.get ());
@@ -307,7 +293,6 @@ namespace arcfilter
     // unchanged: while they are, ratf measures again at scans 2P, 4P, ... and then every 100 scans
     // (P its span), against the scan P before, and turns its memory off for good once they move.
     bool watching = ratf && m.registration.verdict == RegistrationCheck::Verdict::Registered;
-    std::optional<Pose> watched_pose;
     std::deque<std::pair<std::size_t, pcl::PointCloud<PointXYZIL>::ConstPtr> > recent;
     std::size_t next_check = 2 * span;
 
@@ -467,9 +452,7 @@ namespace arcfilter
         const auto world = item.world;
         if (watching)
         {
-          if (!watched_pose)
-            watched_pose = scan->pose;
-          watching = samePose (*watched_pose, scan->pose);
+          watching = samePose (first.pose, scan->pose);
           recent.emplace_back (scan->index, world);
           if (recent.size () > span + 1)
             recent.pop_front ();

@@ -1,5 +1,6 @@
 #include <arcfilter/pipeline/registration_check.h>
 #include <arcfilter/io/sequence_reader.h>
+#include <arcfilter/filters/impl/radius_count.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -24,12 +25,6 @@ namespace arcfilter
     // Scans of one place from one spot share nearly all their points, whatever the noise (a
     // snowfall is a tenth of a scan); scans that share under half do not see the same scene.
     constexpr double kMinOverlap = 0.5;
-
-    bool
-    finite (const PointXYZIL &p)
-    {
-      return std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z);
-    }
   }
 
   Misregistration
@@ -38,12 +33,12 @@ namespace arcfilter
     Misregistration r;
     pcl::PointCloud<pcl::PointXYZ>::Ptr target (new pcl::PointCloud<pcl::PointXYZ>);
     for (const auto &p : earlier)
-      if (finite (p))
+      if (detail::isFinitePoint (p))
         target->push_back (pcl::PointXYZ (p.x, p.y, p.z));
     std::vector<std::size_t> usable;
     const Eigen::Vector3f sensor = later.sensor_origin_.head<3> ();
     for (std::size_t i = 0; i < later.size (); ++i)
-      if (finite (later[i]) && (later[i].getVector3fMap () - sensor).norm () > 0.5f)  // the drone's own frame
+      if (detail::isFinitePoint (later[i]) && (later[i].getVector3fMap () - sensor).norm () > 0.5f)  // the drone's own frame
         usable.push_back (i);
     if (target->size () < kMinPoints || usable.size () < kMinPoints)
       return r;
@@ -124,20 +119,20 @@ namespace arcfilter
   }
 
   RegistrationCheck
-  checkRegistration (const SequenceReader &reader, bool points_in_world, const Eigen::Vector3d &origin,
+  checkRegistration (const SequenceReader &reader, const Scan &first, bool points_in_world, const Eigen::Vector3d &origin,
                      std::size_t span, const std::function<double (double)> &tolerance)
   {
     RegistrationCheck c;
-    // The first span + 1 scans that read; the check never fails a run, a bad file is reported
-    // when the run reaches it.
-    std::vector<Scan> scans;
+    // \a first and the next span scans that read; the check never fails a run, a bad file is
+    // reported when the run reaches it.
+    std::vector<Scan> scans = {first};
     std::string buffer;
-    for (std::size_t i = reader.position (); i < reader.size () && scans.size () < span + 1; ++i)
+    for (std::size_t i = first.index + 1; i < reader.size () && scans.size () < span + 1; ++i)
       try
       {
         Scan s;
         reader.read (i, s, buffer);
-        if (!scans.empty () && !samePose (scans.front ().pose, s.pose))
+        if (!samePose (first.pose, s.pose))
           return c;  // poses that move are taken as given
         scans.push_back (std::move (s));
       }
@@ -151,7 +146,7 @@ namespace arcfilter
       toWorldFrame (s, points_in_world, cloud, origin);
       return cloud;
     };
-    const auto first = local (scans.front ());
+    const auto earliest = local (first);
     // The next scan first (a vehicle's motion shows at once), then the far end of the span (a slow
     // drift adds up over the scans the filter remembers).
     std::vector<std::size_t> later = {1};
@@ -159,9 +154,9 @@ namespace arcfilter
       later.push_back (scans.size () - 1);
     for (const std::size_t j : later)
     {
-      c.first = scans.front ().index;
+      c.first = first.index;
       c.last = scans[j].index;
-      c.motion = measureMisregistration (first, local (scans[j]));
+      c.motion = measureMisregistration (earliest, local (scans[j]));
       c.tolerance_m = tolerance (c.motion.median_range_m);
       ++c.checks;
       c.verdict = judgeMotion (c.motion, c.tolerance_m);

@@ -13,6 +13,7 @@
 namespace arcfilter
 {
   class SequenceReader;
+  struct Scan;
 
   /** \brief How far the world moves between two scans that their poses put in one frame.
     *
@@ -72,15 +73,15 @@ namespace arcfilter
     * Indeterminate when it could not be measured, else Registered. */
   RegistrationCheck::Verdict judgeMotion (const Misregistration &motion, double tolerance_m);
 
-  /** \brief Judge the scans from the reader's position: when the poses of its first \a span + 1
-    * scans are all the same (identity, or one constant VIEWPOINT), measure the motion between the
-    * first and the second scan, then between the first and the last of them. The sequence is
-    * Unregistered when either exceeds \a tolerance at the scan's median range (the misplacement
-    * the filter's memory absorbs there, such as ratf's support radius R(rho)) or the scans barely
-    * overlap, Registered otherwise. Bad files are passed over. Points are taken as the pipeline
-    * takes them (\a points_in_world, local frame at \a origin).
+  /** \brief Judge the scans from \a first, the first of the reader's scans that reads: when the
+    * poses of it and the next \a span scans are all the same (identity, or one constant
+    * VIEWPOINT), measure the motion between it and the next scan, then between it and the last of
+    * them. The sequence is Unregistered when either exceeds \a tolerance at the scan's median range
+    * (the misplacement the filter's memory absorbs there, such as ratf's support radius R(rho)) or
+    * the scans barely overlap, Registered otherwise. Bad files are passed over. Points are taken as
+    * the pipeline takes them (\a points_in_world, local frame at \a origin).
     */
-  RegistrationCheck checkRegistration (const SequenceReader &reader, bool points_in_world,
+  RegistrationCheck checkRegistration (const SequenceReader &reader, const Scan &first, bool points_in_world,
                                        const Eigen::Vector3d &origin, std::size_t span,
                                        const std::function<double (double rho)> &tolerance);
 }
