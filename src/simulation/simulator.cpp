@@ -5,6 +5,7 @@
 
 
 #include <algorithm>
+#include <map>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -108,6 +109,8 @@ Simulator::simulateScan (int index) const
   if (config_.arcs)
   {
     const Scene &scene = environment_->getScene ();
+    // A pattern that never repeats is made anew for each slot asked about; once per slot.
+    std::map<int, std::shared_ptr<const Lidar::Directions> > slot_patterns;
     auto accept = [&] (int slot, const Eigen::Vector3d &p) {
       if (p.z () < environment_->groundHeight (p.x (), p.y ()) + 0.05)
         return false;
@@ -115,7 +118,9 @@ Simulator::simulateScan (int index) const
       const Eigen::Vector3d ps = pose.toSensor (p);
       int ray;
       double range;
-      const auto slot_dirs = slot == index ? dirs : sensor_.directions (slot);
+      auto &slot_dirs = slot_patterns[slot];
+      if (!slot_dirs)
+        slot_dirs = slot == index ? dirs : sensor_.directions (slot);
       if (!sensor_.nearestRay (ps, *slot_dirs, ray, range))
         return false;
       // visible: nothing real in front of it along its ray
