@@ -1209,10 +1209,12 @@ TEST (PcdFilter, EachSimulatedSensorIsMeasuredAsItsModelBuiltIt)
       EXPECT_NEAR (j["filter"]["azimuth_resolution_deg"].get<double> (), w.da, 0.001);
       EXPECT_NEAR (j["filter"]["ring_spacing_deg"].get<double> (), w.de_p90, 0.01);
       EXPECT_TRUE (j["filter"]["rules"]["R8_ring_support"].get<bool> ());
+      EXPECT_TRUE (j["filter"]["rings"].get<bool> ());
     }
     else
     {
       EXPECT_FALSE (j["filter"]["rules"]["R8_ring_support"].get<bool> ());
+      EXPECT_FALSE (j["filter"]["rings"].get<bool> ());  // R9's ring-free form
       EXPECT_GT (j["filter"]["azimuth_resolution_deg"].get<double> (), 0.05);  // the spacing between returns
     }
   }

@@ -610,6 +610,12 @@ TEST (RangeAwareTemporalFilter, R8APoleHitOncePerRingIsSupportedAcrossRings)
   Filter h;
   h.setSupport (false);  // R8 is part of in-scan support
   EXPECT_TRUE (step (h, pole).empty ());
+  Filter::Sensor ringless;
+  ringless.rings = false;  // no rings to be across: R8 does not act
+  Filter r;
+  r.setSensor (ringless);
+  EXPECT_TRUE (r.getRingSupport ());
+  EXPECT_TRUE (step (r, pole).empty ());
 }
 
 TEST (RangeAwareTemporalFilter, R8NeedsTheNeighbouringBeamNotJustANearbyReturn)
@@ -690,6 +696,38 @@ TEST (RangeAwareTemporalFilter, R9BridgesADropoutOnTheSameSurfaceOnly)
   Filter s;
   s.setSupport (false);  // R9 is part of in-scan support
   EXPECT_TRUE (step (s, c).empty ());
+}
+
+TEST (RangeAwareTemporalFilter, R9WithoutRingsTakesSupportFromBehindOnlyFromASurfaceFacingTheSensor)
+{
+  // A pattern without rings, 0.6 deg between neighbouring returns: G = 8 gives a cone of 4.8 deg.
+  // Two pairs, 4 deg apart in azimuth (rho phi = 1.40 m at 20 m), far from each other; R1's
+  // R(20 m) = 0.63 m supports none of them.
+  Cloud c;
+  // 0, 1: a particle at 20 m and the surface behind it at 23.5 m: 3.81 m apart, within kappa rho
+  // phi = 4.19 m, but 3.5 m deeper (2.5 rho phi): the particle is removed without rings; the
+  // surface has the particle in front of it and is kept.
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 10.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (23.5, 14.0, 0.0));
+  // 2, 3: a surface 1 m deeper over the same 4 deg (0.72 rho phi, facing the sensor within
+  // 45 deg): both kept.
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 60.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (21.0, 64.0, 0.0));
+  Filter::Sensor ringless;
+  ringless.azimuth_step = 0.6 * M_PI / 180.0;
+  ringless.rings = false;
+  Filter f;
+  f.setSensor (ringless);
+  EXPECT_EQ (step (f, c), (pcl::Indices{1, 2, 3}));
+  EXPECT_EQ (f.getLastReasons ()[0], Filter::Unsupported);
+  for (int i = 1; i < 4; ++i)
+    EXPECT_EQ (f.getLastReasons ()[i], Filter::AcrossGap) << i;
+  // Along a ring the cone holds a few returns of the ring, and R9 takes R1's bound either way.
+  Filter::Sensor ring = ringless;
+  ring.rings = true;
+  Filter g;
+  g.setSensor (ring);
+  EXPECT_EQ (step (g, c), (pcl::Indices{0, 1, 2, 3}));
 }
 
 TEST (RangeAwareTemporalFilter, R10KeepsAReturnThatContinuesATrackOfLoneReturns)

@@ -69,6 +69,7 @@ namespace arcfilter
       if (!(s.spin_axis.norm () > 0.5))
         throw std::invalid_argument ("the spin axis must be a unit vector");
       s.spin_axis.normalize ();
+      s.rings = c.rings;
       f->setSensor (s);
       f->setSupport (c.ratf_support, c.ratf_support_kappa, 0.1, c.ratf_k);
       f->setArcReach (c.ratf_reach, c.ratf_reach_m);

@@ -115,7 +115,10 @@ namespace arcfilter
       if (!f.azimuth_given)
         f.azimuth_resolution_deg = std::max (0.001, std::round (measured.spacing_deg * 1000.0) / 1000.0);
       if (f.type == "ratf" && !f.ring_spacing_given)
+      {
+        f.rings = false;
         f.ratf_ring_support = f.ratf_free_space = false;
+      }
       return "measured: no rings (" + measured.why + "): the spacing between returns for the azimuth step" +
              (f.type == "ratf" && !f.ring_spacing_given ? ", ring rules off" : "");
     }

@@ -71,6 +71,7 @@ namespace arcfilter
       f["azimuth_resolution_deg"] = c.azimuth_resolution_deg;
       f["ring_spacing_deg"] = c.elevation_step_deg;
       f["spin_axis"] = {c.spin_axis[0], c.spin_axis[1], c.spin_axis[2]};
+      f["rings"] = c.rings;
       f["voxel"] = c.ratf_voxel;
       f["temporal_memory"] = !c.independent_scans && c.buffer_scans > 1;  // else each scan on its own
       f["rules"] = {{"R1_support", c.ratf_support},          {"R2_persistence", c.ratf_persistence},

@@ -34,6 +34,9 @@ namespace arcfilter
     bool azimuth_given = false, ring_spacing_given = false;
     /// ratf: the sensor's spin axis in its own frame (the rings are cones about it).
     double spin_axis[3] = {0.0, 0.0, 1.0};
+    /// ratf: whether the returns lie on rings; false (a pattern without them) gives R9's ring-free
+    /// form, and R4 and R8 do not act.
+    bool rings = true;
     // DROR (Charron et al. 2018), published parameters.
     double dror_multiplier = 3.0;          ///< beta_d
     double dror_min_radius = 0.04;         ///< SR_min, m

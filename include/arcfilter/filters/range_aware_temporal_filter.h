@@ -46,7 +46,8 @@ namespace arcfilter
     *     azimuth column within kappa rho dE (thin structure crossing the scan lines).
     *  R9 support across gaps (setGapSupport): a return within G azimuth steps of the ray's
     *     direction and within kappa rho phi of the point, phi the angle between them (a dropout
-    *     between two returns of one structure).
+    *     between two returns of one structure); without rings (Sensor::rings), a return behind
+    *     the point must lie within rho phi of its range (a surface facing the sensor).
     *  R10 support along a track (setTrackSupport): see ratf::TrackStore.
     *
     * docs/filters.md gives the physical reason for each rule and its measured effect. Points with
@@ -72,6 +73,10 @@ namespace arcfilter
         double scan_rate = 10.0;                      ///< f_scan, Hz
         /// The spin axis in the sensor frame (R8's rings and R4's image are about it).
         Eigen::Vector3d spin_axis = Eigen::Vector3d::UnitZ ();
+        /// Whether the returns lie on rings (a spinning sensor). false for a pattern without them
+        /// (a rosette): R4 and R8 do not act, azimuth_step is the spacing between neighbouring
+        /// returns, and R9 takes its ring-free form.
+        bool rings = true;
       };
 
       explicit RangeAwareTemporalFilter (bool extract_removed_indices = false)
@@ -229,7 +234,7 @@ namespace arcfilter
       void prefetchVoxelAhead (const pcl::Indices &todo, const std::vector<std::uint64_t> &keys, std::size_t j) const;
       double supportCell () const
       {
-        const double ring_cell = ring_support_ ? kappa_ * sensor_.elevation_step * reach_ : 0.0;
+        const double ring_cell = ring_support_ && sensor_.rings ? kappa_ * sensor_.elevation_step * reach_ : 0.0;
         return std::max ({r_min_, supportRadius (reach_), ring_cell, 1e-3});
       }
 

@@ -205,8 +205,14 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
     const double c = u.dot (v) / v.norm ();
     if (!(c >= sv.cos_max_phi))
       return false;
-    const double lim = kappa_ * rho * std::max (std::acos (std::min (1.0, c)), sensor_.azimuth_step);
-    found += static_cast<double> ((qw - pw).squaredNorm ()) <= lim * lim;
+    const double phi = std::max (std::acos (std::min (1.0, c)), sensor_.azimuth_step);
+    const double lim = kappa_ * rho * phi;
+    // Without rings the cone is a disc holding about pi G^2 returns, not the 2 G of a ring, so it
+    // nearly always reaches what lies behind a particle, and the rays beside a particle in free air
+    // end behind it. A return behind the point supports it only as a surface that faces the sensor
+    // within 45 deg (deeper by at most the rho phi across); one in front passes R1's bound.
+    const bool facing = sensor_.rings || v.norm () - rho <= rho * phi;
+    found += facing && static_cast<double> ((qw - pw).squaredNorm ()) <= lim * lim;
     return found >= k_;
   });
   return found >= k_;
@@ -220,7 +226,9 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   if (!temporal_)
     reset ();
   // Only the last W scans vote (W may have changed), and none from before R4 was switched on.
-  if (!free_space_)
+  // R4 and R8 walk rings: a pattern without them has none.
+  const bool free_space = free_space_ && sensor_.rings, ring_support = ring_support_ && sensor_.rings;
+  if (!free_space)
     free_space_veto_.clear ();
   free_space_veto_.trim (window_);
   const ratf::FreeSpaceVeto::Geometry fsg = freeSpaceGeometry ();
@@ -278,7 +286,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     if (known && voxel->confirmed && persistence_)
     {
       reason = Persistent;  // R2
-      if (free_space_ && free_space_veto_.says (fsg, pw, 3, true))  // R4: passes >= 3 and no hit
+      if (free_space && free_space_veto_.says (fsg, pw, 3, true))  // R4: passes >= 3 and no hit
       {
         voxel->confirmed = false;
         reason = Revoked;
@@ -290,7 +298,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       const double rho = (pw - sv.origin).norm (), tol = supportRadius (rho);
       // R4 vetoes what in-scan support keeps: passes >= 2 and passes > hits.
       auto keepInScan = [&] (std::uint8_t r) {
-        reason = free_space_ && free_space_veto_.says (fsg, pw, 2, false) ? static_cast<std::uint8_t> (Vetoed) : r;
+        reason = free_space && free_space_veto_.says (fsg, pw, 2, false) ? static_cast<std::uint8_t> (Vetoed) : r;
       };
       if (confirmation_ && known && oldEnough (*voxel))
         reason = Confirmed;  // R3
@@ -315,7 +323,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         return support_ && support != 2 && !(sv.weak && detail::ratfIntensity (p) < weakThreshold (rho));
       };
       // R8 after R6: both keep, and R6 costs 27 lookups where R8 searches kappa rho dE.
-      if (reason == Unsupported && ring_support_ && bridgeable () && acrossRings (sv, index))
+      if (reason == Unsupported && ring_support && bridgeable () && acrossRings (sv, index))
         keepInScan (AcrossRings);
       // R3 across voxel faces after R1-R8 but before R9: it costs 27 lookups, and only returns no
       // other rule keeps need it. A pending voxel P scans old, not forgotten, whose returns lie
@@ -386,7 +394,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   }
 
   // Store this scan as a range image for later scans (R4).
-  if (free_space_ && window_ > 0)
+  if (free_space && window_ > 0)
   {
     local_.clear ();
     for (auto i : pre->ids)
