@@ -1010,6 +1010,26 @@ TEST (PcdFilter, IndependentScansAreEachFilteredAsARunOfTheirOwn)
 // A drone that sits on its pad for a second and then climbs, its poses all identity: the run finds
 // the motion, says so once, and judges the scans from then on each on its own; the pad's scans,
 // and a run of them alone (a sensor that never moved), keep the memory.
+TEST (PcdFilter, ASparsePatternStillOnItsPadStaysTemporalThoughICPSlidesAlongTheGround)
+{
+  // An inverted Mid-360 on its pad sees mostly the ground a metre below, sampled elsewhere at
+  // every scan. ICP has nothing to hold it along the ground and slides 0.1 m between scans 0 and
+  // 5, beyond ratf's 0.1 m; the slide moves nothing off the ground, and the run stays temporal.
+  Fixture fx;
+  const fs::path in = fx.dir / "in";
+  auto r = fx.runExe (PCD_SIMULATE_EXE, "--sensor mid360 --seed 2 --scans 8 -q -o " + in.string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  r = fx.run (in.string () + " -q --output-dir " + (fx.dir / "out").string () + " --metrics " + (fx.dir / "m.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_EQ (r.err, "");
+  const auto j = loadJson (fx.dir / "m.json");
+  const auto &g = j["registration"];
+  EXPECT_EQ (g["check"], "registered") << g.dump ();
+  EXPECT_GT (g["displacement_m"].get<double> (), g["tolerance_m"].get<double> ()) << g.dump ();  // the slide
+  EXPECT_LT (g["across_m"].get<double> (), 0.5 * g["tolerance_m"].get<double> ()) << g.dump ();
+  EXPECT_TRUE (j["filter"]["temporal_memory"].get<bool> ());
+}
+
 TEST (PcdFilter, ConstantPosesOnAMovingSensorTurnTheMemoryOffAndAStillSensorKeepsIt)
 {
   Fixture fx;

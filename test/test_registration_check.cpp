@@ -103,6 +103,7 @@ TEST (Misregistration, AStillSensorReadsStillAndAMovedOneReadsItsMotion)
     const auto m = measureMisregistration (earlier, inFrame (courtyard (here, 2, 0.07), here));
     ASSERT_TRUE (m.measured);
     EXPECT_LT (m.displacement_m, 0.05);
+    EXPECT_LT (m.across_m, 0.02);
     EXPECT_GT (m.overlap, 0.95);
     EXPECT_EQ (judgeMotion (m, 0.1), RegistrationCheck::Verdict::Registered);
   }
@@ -112,6 +113,9 @@ TEST (Misregistration, AStillSensorReadsStillAndAMovedOneReadsItsMotion)
     ASSERT_TRUE (m.measured);
     EXPECT_NEAR (m.translation_m, std::hypot (0.3, 0.1), 0.03);
     EXPECT_NEAR (m.displacement_m, m.translation_m + 2.0 * m.median_range_m * std::sin (m.rotation_deg * M_PI / 360.0), 1e-9);
+    // The walls move 0.3 and 0.1 m across (the ground, half the points, not at all): 0.2 m RMS.
+    EXPECT_GT (m.across_m, 0.12);
+    EXPECT_LT (m.across_m, m.translation_m);
     EXPECT_EQ (judgeMotion (m, 0.1), RegistrationCheck::Verdict::Unregistered);
     EXPECT_EQ (judgeMotion (m, 1.0), RegistrationCheck::Verdict::Registered);  // within what the memory tolerates
   }
@@ -121,6 +125,7 @@ TEST (Misregistration, AStillSensorReadsStillAndAMovedOneReadsItsMotion)
     ASSERT_TRUE (m.measured);
     EXPECT_NEAR (m.rotation_deg, 1.5, 0.15);
     EXPECT_GT (m.displacement_m, 2.0 * m.median_range_m * std::sin (1.3 * M_PI / 360.0));
+    EXPECT_EQ (judgeMotion (m, 0.1), RegistrationCheck::Verdict::Unregistered);
   }
   // Nothing in common: the later scan is of somewhere 60 m off.
   {
@@ -159,12 +164,14 @@ TEST (Misregistration, RealFramesGiveTheGroundTruthStep)
     const auto given = measureMisregistration (wa, wb);
     ASSERT_TRUE (given.measured);
     EXPECT_LT (given.displacement_m, 0.1) << j;
+    EXPECT_LT (given.across_m, 0.05) << j;
     a.pose = b.pose = Pose ();
     toWorldFrame (a, false, wa);
     toWorldFrame (b, false, wb);
     const auto identity = measureMisregistration (wa, wb);
     ASSERT_TRUE (identity.measured);
     EXPECT_GT (identity.displacement_m, 0.5) << j;
+    EXPECT_GT (identity.across_m, 0.15) << j;
     if (j == 1)  // one step (0.67 m) is well within ICP's reach; five (3.6 m) along a street are not
       EXPECT_NEAR (identity.translation_m, step, 0.05);
   }

@@ -71,9 +71,9 @@ namespace arcfilter
     registrationWarning (const RegistrationCheck &r, const SequenceReader &reader, const std::string &filter)
     {
       char what[256];
-      if (r.motion.displacement_m > r.tolerance_m)
+      if (r.motion.across_m > r.tolerance_m)
         std::snprintf (what, sizeof what, "their scenes lie %.2f m apart (%s's memory tolerates %.2f m at their median range of %.0f m)",
-                       r.motion.displacement_m, filter.c_str (), r.tolerance_m, r.motion.median_range_m);
+                       r.motion.across_m, filter.c_str (), r.tolerance_m, r.motion.median_range_m);
       else
         std::snprintf (what, sizeof what, "they share only %.0f %% of their points", 100.0 * r.motion.overlap);
       const auto file = [&reader] (std::size_t i) { return reader.files ()[i].filename ().string (); };

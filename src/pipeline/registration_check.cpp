@@ -7,6 +7,7 @@
 #include <functional>
 #include <vector>
 
+#include <Eigen/Eigenvalues>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/registration/gicp.h>
 
@@ -25,6 +26,8 @@ namespace arcfilter
     // Scans of one place from one spot share nearly all their points, whatever the noise (a
     // snowfall is a tenth of a scan); scans that share under half do not see the same scene.
     constexpr double kMinOverlap = 0.5;
+    // Earlier points that give the normal of the surface an aligned point lands on.
+    constexpr int kNormal[] = {8, 32, 128};
   }
 
   Misregistration
@@ -77,15 +80,49 @@ namespace arcfilter
     r.rotation_deg = theta * 180.0 / M_PI;
     r.displacement_m = r.translation_m + 2.0 * r.median_range_m * std::sin (theta / 2.0);
 
+    // Overlap, and the motion across the earlier scan's surfaces: each aligned point's move along
+    // the normal of the surface it lands on. A spinning sensor's nearest returns lie along one
+    // ring, which gives no normal: the neighbourhood grows until it spans a surface (its second
+    // axis at least a quarter of its first), and a point on a wire or pole that never does counts
+    // in the overlap only.
     pcl::KdTreeFLANN<pcl::PointXYZ> tree;
     tree.setInputCloud (target);
-    pcl::Indices index (1);
-    std::vector<float> sq (1);
-    std::size_t near = 0;
-    for (const auto &p : aligned)
-      if (tree.nearestKSearch (p, 1, index, sq) == 1 && sq[0] <= kOverlapRadius * kOverlapRadius)
-        ++near;
+    pcl::Indices index;
+    std::vector<float> sq;
+    std::size_t near = 0, normals = 0;
+    double across2 = 0.0;
+    for (std::size_t i = 0; i < aligned.size (); ++i)
+    {
+      if (tree.nearestKSearch (aligned[i], 1, index, sq) < 1 || sq[0] > kOverlapRadius * kOverlapRadius)
+        continue;
+      ++near;
+      for (const int k : kNormal)
+      {
+        const int found = tree.nearestKSearch (aligned[i], k, index, sq);
+        if (found < 3)
+          break;
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero ();
+        for (int j = 0; j < found; ++j)
+          mean += (*target)[index[j]].getVector3fMap ().cast<double> ();
+        mean /= found;
+        Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
+        for (int j = 0; j < found; ++j)
+        {
+          const Eigen::Vector3d d = (*target)[index[j]].getVector3fMap ().cast<double> () - mean;
+          cov += d * d.transpose ();
+        }
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig (cov);
+        if (!(eig.eigenvalues () (1) * 16.0 >= eig.eigenvalues () (2)))
+          continue;
+        const Eigen::Vector3d normal = eig.eigenvectors ().col (0);
+        const Eigen::Vector3d move = (aligned[i].getVector3fMap () - (*source)[i].getVector3fMap ()).cast<double> ();
+        across2 += normal.dot (move) * normal.dot (move);
+        ++normals;
+        break;
+      }
+    }
     r.overlap = static_cast<double> (near) / static_cast<double> (aligned.size ());
+    r.across_m = normals > 0 ? std::sqrt (across2 / static_cast<double> (normals)) : 0.0;
     r.measured = true;
     return r;
   }
@@ -95,7 +132,7 @@ namespace arcfilter
   {
     if (!motion.measured)
       return RegistrationCheck::Verdict::Indeterminate;
-    if (motion.displacement_m > tolerance_m || motion.overlap < kMinOverlap)
+    if (motion.across_m > tolerance_m || motion.overlap < kMinOverlap)
       return RegistrationCheck::Verdict::Unregistered;
     return RegistrationCheck::Verdict::Registered;
   }

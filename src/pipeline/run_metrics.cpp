@@ -125,6 +125,7 @@ namespace arcfilter
       {
         g["scans"] = {r.first, r.last};
         g["displacement_m"] = r.motion.displacement_m;
+        g["across_m"] = r.motion.across_m;
         g["tolerance_m"] = r.tolerance_m;
         g["translation_m"] = r.motion.translation_m;
         g["rotation_deg"] = r.motion.rotation_deg;

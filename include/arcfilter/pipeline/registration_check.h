@@ -23,14 +23,21 @@ namespace arcfilter
     * the rigid motion left over is what the poses failed to account for. D is what that
     * motion does to a point at the later scan's median range, |t| + 2 rho sin(theta / 2) (the
     * bound KISS-ICP uses for its model error), so a rotation counts at the ranges the scan holds.
-    * Structure that motion leaves looking the same (flat ground under a spinning sensor, a wall
-    * along the path) holds ICP at zero in that direction: such a scene reads as still, and a
-    * temporal filter sees it so too.
+    *
+    * What a temporal filter's memory sees of that motion is how far it moves the scene off its own
+    * surfaces: across_m, each aligned point's move along the normal of the earlier scan's surface
+    * where it lands. Along structure that motion leaves looking the same (flat ground, a wall
+    * along the path) ICP has nothing to hold it and may slide by a few centimetres on a still
+    * sensor; such a slide moves nothing off a surface, and across_m stays near zero.
     */
   struct Misregistration
   {
     bool measured = false;       ///< false: too few points in either scan to tell
     double displacement_m = 0.0; ///< D = |t| + 2 rho_med sin(theta / 2)
+    /// The motion across the scene: the RMS, over the sampled points that overlap (below), of
+    /// each one's move along the normal of the earlier scan's surface where it lands. A slide
+    /// along a surface (a flat pad, a wall along the path) moves nothing off it.
+    double across_m = 0.0;
     double translation_m = 0.0;  ///< |t| of the residual motion
     double rotation_deg = 0.0;   ///< theta of the residual motion
     double median_range_m = 0.0; ///< rho_med: the later scan's median range from its sensor
@@ -69,14 +76,15 @@ namespace arcfilter
   /** \brief Whether two poses are the same to 1e-9 (m, rad). */
   bool samePose (const Pose &a, const Pose &b);
 
-  /** \brief Unregistered when \a motion exceeds \a tolerance_m or the scans barely overlap,
+  /** \brief Unregistered when \a motion's across_m exceeds \a tolerance_m or the scans barely overlap,
     * Indeterminate when it could not be measured, else Registered. */
   RegistrationCheck::Verdict judgeMotion (const Misregistration &motion, double tolerance_m);
 
   /** \brief Judge the scans from \a first, the first of the reader's scans that reads: when the
     * poses of it and the next \a span scans are all the same (identity, or one constant
     * VIEWPOINT), measure the motion between it and the next scan, then between it and the last of
-    * them. The sequence is Unregistered when either exceeds \a tolerance at the scan's median range
+    * them. The sequence is Unregistered when either moves the scene across its surfaces by more than
+    * \a tolerance at the scan's median range
     * (the misplacement the filter's memory absorbs there, such as ratf's support radius R(rho)) or
     * the scans barely overlap, Registered otherwise. Bad files are passed over. Points are taken as
     * the pipeline takes them (\a points_in_world, local frame at \a origin).
