@@ -1230,6 +1230,19 @@ TEST (PcdFilter, EachSimulatedSensorIsMeasuredAsItsModelBuiltIt)
       EXPECT_NEAR (j["filter"]["ring_spacing_deg"].get<double> (), w.de_p90, 0.01);
       EXPECT_TRUE (j["filter"]["rules"]["R8_ring_support"].get<bool> ());
       EXPECT_TRUE (j["filter"]["rings"].get<bool> ());
+      if (std::string (w.sensor) == "vlp32")
+      {
+        // R8's gap by elevation: the VLP-32C's lowest laser (-25 deg) is 9.36 deg from the next
+        // (-15.64), its middle ones 1/3 deg apart.
+        const auto &t = j["filter"]["ring_gaps_deg"];
+        ASSERT_GT (t.size (), 3u) << t.dump ();
+        EXPECT_NEAR (t[0][0].get<double> (), -25.0, 0.5) << t.dump ();
+        EXPECT_NEAR (t[0][1].get<double> (), 25.0 - 15.639, 0.05) << t.dump ();
+        double least = 1e9;
+        for (const auto &e : t)
+          least = std::min (least, e[1].get<double> ());
+        EXPECT_NEAR (least, 1.0 / 3.0, 0.01) << t.dump ();
+      }
     }
     else
     {

@@ -618,6 +618,31 @@ TEST (RangeAwareTemporalFilter, R8APoleHitOncePerRingIsSupportedAcrossRings)
   EXPECT_TRUE (step (r, pole).empty ());
 }
 
+TEST (RangeAwareTemporalFilter, R8TakesTheRingGapAtTheReturnsElevation)
+{
+  // A pole at 20 m crossing two sparse rings 4 deg apart (9 and 13 deg: 1.40 m, within kappa rho
+  // 4 deg = 4.19 m), and two dense ones 0.5 deg apart at the horizon with every return between
+  // them missing but one 1.5 deg off (no ring at 1.5 deg): ring spacing 1 deg everywhere.
+  Cloud c;
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 30.0, 9.0));
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 30.0, 13.0));
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 80.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 80.0, 2.0));
+  Filter::Sensor s;
+  s.elevation_step = 1.0 * kDeg;
+  Filter plain;
+  plain.setSensor (s);
+  EXPECT_TRUE (step (plain, c).empty ());  // 4 and 2 deg apart: beyond 1.5 dE
+  // The table: 4 deg about 9-13 deg, 0.5 deg at the horizon. The sparse rings' returns are kept;
+  // at the horizon the window stays at dE (the table only widens it), so 2 deg is still too far.
+  s.ring_gaps = {{-1.0 * kDeg, 0.5 * kDeg}, {1.0 * kDeg, 0.5 * kDeg}, {9.0 * kDeg, 4.0 * kDeg}, {13.0 * kDeg, 4.0 * kDeg}};
+  Filter table;
+  table.setSensor (s);
+  EXPECT_EQ (step (table, c), (pcl::Indices{0, 1}));
+  EXPECT_EQ (table.getLastReasons ()[0], Filter::AcrossRings);
+  EXPECT_EQ (table.getLastReasons ()[1], Filter::AcrossRings);
+}
+
 TEST (RangeAwareTemporalFilter, R8NeedsTheNeighbouringBeamNotJustANearbyReturn)
 {
   // Pairs of lone returns, each pair 0.7-1.4 m apart (nearer than an arc particle's ~3 m), far

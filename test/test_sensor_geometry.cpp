@@ -136,6 +136,33 @@ TEST (SensorGeometry, SpinningSensorsGiveTheirStepsAndSpinAxis)
   expectRings (measureSensorGeometry (cloud), 0.2, 2.0, Eigen::Vector3d::UnitZ (), "dropouts and second returns");
 }
 
+TEST (SensorGeometry, AnUnevenRingTableGivesItsGapAtEachElevation)
+{
+  // Dense rings 0.5 deg apart at the horizon, 3 deg apart below them and 4 deg above (a VLP-32C's
+  // shape); each ring 0.1 deg above the lower edge of its half-degree bin.
+  std::vector<double> rings = evenRings (5, -19.9, 3.0);  // -19.9 .. -7.9
+  for (double e : evenRings (21, -4.9, 0.5))               // -4.9 .. 5.1
+    rings.push_back (e);
+  rings.push_back (9.1);
+  rings.push_back (13.1);
+  const auto g = measureSensorGeometry (spinningScan (rings, 0.2, Eigen::Matrix3d::Identity (), 7));
+  ASSERT_EQ (g.pattern, "rings") << g.why;
+  ASSERT_EQ (g.ring_gaps_deg.size (), rings.size ());
+  for (const auto &e : g.ring_gaps_deg)
+  {
+    // The ring in this entry's bin, and the gap to its nearest ring.
+    const auto ring = std::min_element (rings.begin (), rings.end (), [&] (double a, double b) {
+      return std::abs (a - e.first) < std::abs (b - e.first);
+    });
+    double gap = 1e9;
+    for (double other : rings)
+      if (&other != &*ring && other != *ring)
+        gap = std::min (gap, std::abs (other - *ring));
+    EXPECT_NEAR (e.first, *ring + 0.15, 1e-9);
+    EXPECT_NEAR (e.second, gap, 0.02 * gap) << "ring at " << *ring;
+  }
+}
+
 // Patterns without rings are not taken for rings; their spacing is still measured.
 TEST (SensorGeometry, PatternsWithoutRingsGetNoRings)
 {

@@ -6,6 +6,7 @@
 #include <arcfilter/filters/ror.h>
 #include <arcfilter/filters/temporal_probabilistic_radius_filter.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -70,6 +71,13 @@ namespace arcfilter
         throw std::invalid_argument ("the spin axis must be a unit vector");
       s.spin_axis.normalize ();
       s.rings = c.rings;
+      for (const auto &e : c.ring_gaps_deg)
+      {
+        if (!(e.second > 0.0) || !std::isfinite (e.first) || !std::isfinite (e.second))
+          throw std::invalid_argument ("ring gaps must be > 0 deg");
+        s.ring_gaps.emplace_back (e.first * M_PI / 180.0, e.second * M_PI / 180.0);
+      }
+      std::sort (s.ring_gaps.begin (), s.ring_gaps.end ());
       f->setSensor (s);
       f->setSupport (c.ratf_support, c.ratf_support_kappa, 0.1, c.ratf_k);
       f->setArcReach (c.ratf_reach, c.ratf_reach_m);

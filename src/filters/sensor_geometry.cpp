@@ -18,6 +18,9 @@ namespace arcfilter
     // about 40 azimuth steps apart (VLP-16: 10, HDL-64E: 2-3).
     constexpr int kNeighbours = 128;
     constexpr double kDeg = M_PI / 180.0;
+    // The ring gap by elevation: bins of half a degree, each from 8 samples or more.
+    constexpr double kBin = 0.5;
+    constexpr std::size_t kMinPerBin = 8;
 
     double
     quantile (std::vector<double> v, double q)
@@ -176,6 +179,7 @@ namespace arcfilter
     }
     // Pass 2: from each sample, the nearest return across the rings.
     std::vector<double> across;
+    std::vector<std::pair<double, double> > by_elevation;
     for (const std::size_t i : sample_ids)
     {
       const int found = tree.nearestKSearch ((*dirs)[i], kNeighbours, nn, sq);
@@ -192,7 +196,10 @@ namespace arcfilter
           best = del;
       }
       if (best > 0.0)
+      {
         across.push_back (best);
+        by_elevation.emplace_back (el0, best);
+      }
     }
     if (across.size () < n / 4)
     {
@@ -204,6 +211,20 @@ namespace arcfilter
     g.ring_spacing_deg = quantile (across, 0.5) / kDeg;
     g.ring_spacing_p10_deg = quantile (across, 0.1) / kDeg;
     g.ring_spacing_p90_deg = quantile (across, 0.9) / kDeg;
+    // The same, by elevation: a table whose rings crowd at the horizon and thin out towards its
+    // ends (a VLP-32C, an HDL-64E's two blocks) has a gap of its own at each elevation.
+    std::sort (by_elevation.begin (), by_elevation.end ());
+    for (std::size_t b = 0; b < by_elevation.size ();)
+    {
+      const double bin = std::floor (by_elevation[b].first / (kBin * kDeg));
+      std::vector<double> gaps;
+      std::size_t e = b;
+      for (; e < by_elevation.size () && std::floor (by_elevation[e].first / (kBin * kDeg)) == bin; ++e)
+        gaps.push_back (by_elevation[e].second);
+      if (gaps.size () >= kMinPerBin)
+        g.ring_gaps_deg.emplace_back ((bin + 0.5) * kBin, quantile (gaps, 0.5) / kDeg);
+      b = e;
+    }
     // Rings: nearly every return has a neighbour along its ring, and the chords to them lie in one
     // plane (on a pattern without rings, such as a rosette, they point every way).
     g.chord_flatness = flatness;

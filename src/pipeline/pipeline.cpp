@@ -130,7 +130,13 @@ namespace arcfilter
     // of returns have to their nearest ring, so that a sensor's sparse rings (a VLP-32C's top,
     // an HDL-64E's lower block) are bridged as its dense ones are.
     if (!f.ring_spacing_given && f.type == "ratf")
+    {
       f.elevation_step_deg = std::round (measured.ring_spacing_p90_deg * 100.0) / 100.0;
+      // Where the rings crowd or thin out, the window takes the gap at the return's own elevation.
+      f.ring_gaps_deg.clear ();
+      for (const auto &e : measured.ring_gaps_deg)
+        f.ring_gaps_deg.emplace_back (e.first, std::round (e.second * 100.0) / 100.0);
+    }
     // A tilt below half a degree moves the elevations of R8's neighbours (a few steps apart in
     // azimuth) by thousandths of a degree: the sensor's own z is kept.
     if (f.type == "ratf" && measured.tilt_deg >= 0.5)

@@ -72,6 +72,13 @@ namespace arcfilter
       f["ring_spacing_deg"] = c.elevation_step_deg;
       f["spin_axis"] = {c.spin_axis[0], c.spin_axis[1], c.spin_axis[2]};
       f["rings"] = c.rings;
+      if (!c.ring_gaps_deg.empty ())
+      {
+        auto &t = f["ring_gaps_deg"];
+        t = nlohmann::ordered_json::array ();
+        for (const auto &e : c.ring_gaps_deg)
+          t.push_back ({e.first, e.second});
+      }
       f["voxel"] = c.ratf_voxel;
       f["temporal_memory"] = !c.independent_scans && c.buffer_scans > 1;  // else each scan on its own
       f["rules"] = {{"R1_support", c.ratf_support},          {"R2_persistence", c.ratf_persistence},
@@ -111,6 +118,10 @@ namespace arcfilter
         g["azimuth_step_deg"] = s.azimuth_step_deg;
         g["ring_spacing_deg"] = s.ring_spacing_deg;
         g["ring_spacing_p10_p90_deg"] = {s.ring_spacing_p10_deg, s.ring_spacing_p90_deg};
+        auto &t = g["ring_gaps_deg"];
+        t = nlohmann::ordered_json::array ();
+        for (const auto &e : s.ring_gaps_deg)
+          t.push_back ({e.first, e.second});
         g["along_ring_share"] = s.along_ring_share;
         g["chord_flatness"] = s.chord_flatness;
       }

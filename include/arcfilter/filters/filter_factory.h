@@ -1,6 +1,8 @@
 #pragma once
 
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <pcl/filters/filter_indices.h>
 
@@ -37,6 +39,9 @@ namespace arcfilter
     /// ratf: whether the returns lie on rings; false (a pattern without them) gives R9's ring-free
     /// form, and R4 and R8 do not act.
     bool rings = true;
+    /// ratf R8: the ring gap by elevation, deg ((elevation, gap) ascending; empty: the ring
+    /// spacing above at every elevation).
+    std::vector<std::pair<double, double> > ring_gaps_deg;
     // DROR (Charron et al. 2018), published parameters.
     double dror_multiplier = 3.0;          ///< beta_d
     double dror_min_radius = 0.04;         ///< SR_min, m

@@ -4,6 +4,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -77,6 +78,9 @@ namespace arcfilter
         /// (a rosette): R4 and R8 do not act, azimuth_step is the spacing between neighbouring
         /// returns, and R9 takes its ring-free form.
         bool rings = true;
+        /// R8's ring gap by elevation about the spin axis: (elevation, dE) pairs in rad, ascending;
+        /// a return takes the dE of the entry nearest its elevation. Empty: elevation_step.
+        std::vector<std::pair<double, double> > ring_gaps;
       };
 
       explicit RangeAwareTemporalFilter (bool extract_removed_indices = false)
@@ -227,6 +231,8 @@ namespace arcfilter
       std::uint8_t inScanSupport (const ScanView &v, pcl::index_t index) const;
       /** R8: a neighbour in the adjacent rings of the same azimuth column. */
       bool acrossRings (const ScanView &v, pcl::index_t index) const;
+      /** R8's dE at an elevation about the spin axis (rad), from Sensor::ring_gaps. */
+      double ringGap (double elevation) const;
       /** R9: a neighbour along the ring within G azimuth steps of the ray. */
       bool acrossGap (const ScanView &v, pcl::index_t index) const;
       ratf::FreeSpaceVeto::Geometry freeSpaceGeometry () const;

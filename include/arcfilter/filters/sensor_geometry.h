@@ -2,6 +2,8 @@
 
 #include <cstddef>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Core>
 #include <pcl/point_cloud.h>
@@ -44,6 +46,10 @@ namespace arcfilter
     double azimuth_step_deg = 0.0;                  ///< dA
     double ring_spacing_deg = 0.0;                  ///< dE, the median
     double ring_spacing_p10_deg = 0.0, ring_spacing_p90_deg = 0.0;  ///< its spread (uneven ring tables)
+    /// The ring gap by elevation, for uneven ring tables: (elevation about the spin axis, the 90th
+    /// percentile of the sampled returns' gaps to their nearest ring), deg, one entry per 0.5 deg
+    /// of elevation that holds 8 samples or more, ascending.
+    std::vector<std::pair<double, double> > ring_gaps_deg;
     double along_ring_share = 0.0;                  ///< share of sampled returns with a neighbour along their ring
     /// Spread of the chords to those neighbours along the spin axis, relative to across it: near 0
     /// for rings, which lie in planes across the axis.

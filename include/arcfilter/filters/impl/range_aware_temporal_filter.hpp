@@ -170,22 +170,41 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pc
   const PointT &p = (*input_)[index];
   const Eigen::Vector3f pw = p.getVector3fMap ();
   const double rho = (pw - sv.origin).norm ();
-  const double G = std::max (r_min_, sv.ring_gate * rho);
   const Eigen::Vector3d u = (sv.to_sensor * (pw - sv.origin)).template cast<double> ();
   const double hu = std::hypot (u.x (), u.y ()), nu = u.norm ();
+  double ring_gate = sv.ring_gate, sin_el = sv.sin_el;
+  if (!sensor_.ring_gaps.empty ())
+  {
+    const double de = std::max (sensor_.elevation_step, ringGap (std::atan2 (u.z (), hu)));
+    ring_gate = kappa_ * de;
+    sin_el = std::sin (std::min (M_PI / 2, 1.5 * de));
+  }
+  const double G = std::max (r_min_, ring_gate * rho);
   int found = 0;
   sv.grid->forEachNear ((*sv.pos)[index], G * G, [&] (std::uint32_t j) {
     const Eigen::Vector3d v = (sv.to_sensor * ((*input_)[sv.grid->ids ()[j]].getVector3fMap () - sv.origin)).template cast<double> ();
     const double hv = std::hypot (v.x (), v.y ()), nv = v.norm ();
     // sin(el_v - el_u) |u| |v| = z_v h_u - h_v z_u, cos: h_u h_v + z_u z_v; sin(az_v - az_u) h_u h_v
     // = cross_z, cos: the horizontal dot product.
-    const bool in_ring = hu * hv + u.z () * v.z () > 0.0 && std::fabs (v.z () * hu - hv * u.z ()) <= sv.sin_el * nu * nv;
+    const bool in_ring = hu * hv + u.z () * v.z () > 0.0 && std::fabs (v.z () * hu - hv * u.z ()) <= sin_el * nu * nv;
     const double cross = u.x () * v.y () - u.y () * v.x (), dot = u.x () * v.x () + u.y () * v.y ();
     const bool in_column = dot > 0.0 && std::fabs (cross) <= sv.sin_az * hu * hv;
     found += in_ring && in_column;
     return found >= k_;
   });
   return found >= k_;
+}
+
+template <typename PointT> double
+arcfilter::RangeAwareTemporalFilter<PointT>::ringGap (double elevation) const
+{
+  const auto &t = sensor_.ring_gaps;
+  auto it = std::lower_bound (t.begin (), t.end (), elevation, [] (const std::pair<double, double> &e, double el) { return e.first < el; });
+  if (it == t.end ())
+    return t.back ().second;
+  if (it != t.begin () && elevation - std::prev (it)->first < it->first - elevation)
+    --it;
+  return it->second;
 }
 
 template <typename PointT> bool
