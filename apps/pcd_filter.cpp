@@ -694,6 +694,14 @@ main (int argc, char **argv)
       if (g.measured && g.pattern == "rings" && g.tilt_deg >= 0.5)
         std::printf (", spin axis (%.3f, %.3f, %.3f)", g.spin_axis.x (), g.spin_axis.y (), g.spin_axis.z ());
       std::printf (" (%s, from %s)\n", metrics.geometry_use.c_str (), from.c_str ());
+      for (const auto &e : metrics.geometry_epochs)
+      {
+        const std::string at = e.scan < metrics.inputs.size () ? std::filesystem::path (metrics.inputs[e.scan]).filename ().string () : "";
+        std::printf ("sensor: from %s on, azimuth step %g deg", at.c_str (), e.azimuth_resolution_deg);
+        if (metrics.filter.type == "ratf" && e.rings)
+          std::printf (", ring spacing %g deg", e.ring_spacing_deg);
+        std::printf (" (measured again: the sampling changed)\n");
+      }
     }
     if (!cfg.output_dir.empty ())
       std::printf ("filtered scans: %s\n", cfg.output_dir.c_str ());

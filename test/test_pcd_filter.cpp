@@ -1204,6 +1204,73 @@ TEST (PcdFilter, TheSensorsGeometryIsMeasuredWhenNotGiven)
 
 // Flights of other simulated sensors: pcd_filter, given no sensor option, measures each from its
 // scans as the model built it, and a pattern without rings gets no ring rule.
+TEST (PcdFilter, ASamplingThatChangesDuringARunIsMeasuredAgain)
+{
+  // A list of inputs from two sensors: 60 scans of the simulated VLP-16 (0.2 deg), then 20 of the
+  // HDL-64E (0.17 deg, 4.4 times the returns). The sampling is measured again at the first
+  // HDL-64E scan and the rest of the run is filtered with it, the same with 1 or 2 threads.
+  Fixture fx;
+  const fs::path a = fx.dir / "a", b = fx.dir / "b";
+  auto r = fx.runExe (PCD_SIMULATE_EXE, "--scans 60 -q -o " + a.string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  r = fx.runExe (PCD_SIMULATE_EXE, "--sensor hdl64 --scans 20 -q -o " + b.string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  std::vector<fs::path> files;
+  for (const fs::path &d : {a, b})
+  {
+    std::vector<fs::path> in;
+    for (const auto &e : fs::directory_iterator (d))
+      if (e.path ().extension () == ".pcd")
+        in.push_back (e.path ());
+    std::sort (in.begin (), in.end ());
+    for (const auto &f : in)
+    {
+      const fs::path named = d / (d.filename ().string () + "_" + f.filename ().string ());  // one output name each
+      fs::rename (f, named);
+      files.push_back (named);
+    }
+  }
+  ASSERT_EQ (files.size (), 80u);
+  const fs::path list = fx.dir / "both.txt";
+  {
+    std::ofstream f (list);
+    for (const auto &p : files)
+      f << p.string () << "\n";
+  }
+  for (const char *threads : {"1", "2"})
+  {
+    const std::string t = threads;
+    r = fx.run ("@" + list.string () + " --threads " + t + " --output-dir " + (fx.dir / ("out" + t)).string () + " --metrics " +
+                (fx.dir / ("m" + t + ".json")).string ());
+    ASSERT_EQ (r.rc, 0) << r.err;
+    EXPECT_NE (r.err.find ("b_000000.pcd: the sensor's sampling changed (rings, azimuth step 0.17 deg, was rings, azimuth step 0.2 deg)"),
+               std::string::npos) << r.err;
+    EXPECT_NE (r.out.find ("sensor: from b_000000.pcd on, azimuth step 0.17 deg"), std::string::npos) << r.out;
+    const auto j = loadJson (fx.dir / ("m" + t + ".json"));
+    const auto &e = j["sensor_geometry"]["epochs"];
+    ASSERT_EQ (e.size (), 1u) << j["sensor_geometry"].dump ();
+    EXPECT_EQ (e[0]["scan"].get<std::size_t> (), 60u);
+    EXPECT_NEAR (e[0]["azimuth_resolution_deg"].get<double> (), 0.17, 0.002);
+    EXPECT_TRUE (e[0]["rings"].get<bool> ());
+    EXPECT_NEAR (j["filter"]["azimuth_resolution_deg"].get<double> (), 0.2, 1e-9);  // the first epoch's
+  }
+  for (const auto &f : files)
+    EXPECT_EQ (slurp (fx.dir / "out1" / f.filename ()), slurp (fx.dir / "out2" / f.filename ())) << f.filename ();
+
+  // One sensor: measured again (its return count moves as it climbs off the pad), never changed.
+  r = fx.run (a.string () + " -q --metrics " + (fx.dir / "one.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_EQ (r.err, "");
+  const auto one = loadJson (fx.dir / "one.json")["sensor_geometry"];
+  EXPECT_GE (one["checks"].get<int> (), 1) << one.dump ();
+  EXPECT_TRUE (one["epochs"].empty ()) << one.dump ();
+  // A sampling the user gave is the user's: never measured.
+  r = fx.run ("@" + list.string () + " -q --azimuth-resolution 0.2 --ring-spacing 2 --metrics " + (fx.dir / "given.json").string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_EQ (r.err, "");
+  EXPECT_FALSE (loadJson (fx.dir / "given.json").contains ("sensor_geometry"));
+}
+
 TEST (PcdFilter, EachSimulatedSensorIsMeasuredAsItsModelBuiltIt)
 {
   Fixture fx;

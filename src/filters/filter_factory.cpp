@@ -16,6 +16,52 @@ namespace arcfilter
 
   bool filterNeedsIntensity (const FilterConfig &c) { return c.type == "lior"; }
 
+  namespace
+  {
+    RangeAwareTemporalFilter<PointXYZIL>::Sensor
+    ratfSensor (const FilterConfig &c)
+    {
+      if (!(c.azimuth_resolution_deg > 0.0) || !(c.elevation_step_deg > 0.0))
+        throw std::invalid_argument ("--azimuth-resolution and --ring-spacing must be > 0 deg");
+      RangeAwareTemporalFilter<PointXYZIL>::Sensor s;
+      s.azimuth_step = c.azimuth_resolution_deg * M_PI / 180.0;
+      s.elevation_step = c.elevation_step_deg * M_PI / 180.0;
+      if (!(c.scan_rate > 0.0) || !std::isfinite (c.scan_rate))
+        throw std::invalid_argument ("--scan-rate must be > 0 Hz");
+      s.scan_rate = c.scan_rate;
+      s.spin_axis = Eigen::Vector3d (c.spin_axis[0], c.spin_axis[1], c.spin_axis[2]);
+      if (!(s.spin_axis.norm () > 0.5))
+        throw std::invalid_argument ("the spin axis must be a unit vector");
+      s.spin_axis.normalize ();
+      s.rings = c.rings;
+      for (const auto &e : c.ring_gaps_deg)
+      {
+        if (!(e.second > 0.0) || !std::isfinite (e.first) || !std::isfinite (e.second))
+          throw std::invalid_argument ("ring gaps must be > 0 deg");
+        s.ring_gaps.emplace_back (e.first * M_PI / 180.0, e.second * M_PI / 180.0);
+      }
+      std::sort (s.ring_gaps.begin (), s.ring_gaps.end ());
+      return s;
+    }
+  }
+
+  void
+  setSensorGeometry (pcl::FilterIndices<PointXYZIL> &filter, const FilterConfig &c)
+  {
+    if (auto *f = dynamic_cast<RangeAwareTemporalFilter<PointXYZIL> *> (&filter))
+    {
+      f->setSensor (ratfSensor (c));
+      f->setRingSupport (c.ratf_ring_support);
+      f->setFreeSpace (c.ratf_free_space);
+    }
+    else if (auto *d = dynamic_cast<DROR<PointXYZIL> *> (&filter))
+    {
+      if (!(c.azimuth_resolution_deg > 0.0))
+        throw std::invalid_argument ("--azimuth-resolution must be > 0 deg");
+      d->setAzimuthResolution (c.azimuth_resolution_deg * M_PI / 180.0);
+    }
+  }
+
   pcl::FilterIndices<PointXYZIL>::Ptr
   makeFilter (const FilterConfig &c)
   {
@@ -57,28 +103,8 @@ namespace arcfilter
     }
     if (c.type == "ratf")
     {
-      if (!(c.azimuth_resolution_deg > 0.0) || !(c.elevation_step_deg > 0.0))
-        throw std::invalid_argument ("--azimuth-resolution and --ring-spacing must be > 0 deg");
       auto f = std::make_shared<RangeAwareTemporalFilter<PointXYZIL> > ();
-      RangeAwareTemporalFilter<PointXYZIL>::Sensor s;
-      s.azimuth_step = c.azimuth_resolution_deg * M_PI / 180.0;
-      s.elevation_step = c.elevation_step_deg * M_PI / 180.0;
-      if (!(c.scan_rate > 0.0) || !std::isfinite (c.scan_rate))
-        throw std::invalid_argument ("--scan-rate must be > 0 Hz");
-      s.scan_rate = c.scan_rate;
-      s.spin_axis = Eigen::Vector3d (c.spin_axis[0], c.spin_axis[1], c.spin_axis[2]);
-      if (!(s.spin_axis.norm () > 0.5))
-        throw std::invalid_argument ("the spin axis must be a unit vector");
-      s.spin_axis.normalize ();
-      s.rings = c.rings;
-      for (const auto &e : c.ring_gaps_deg)
-      {
-        if (!(e.second > 0.0) || !std::isfinite (e.first) || !std::isfinite (e.second))
-          throw std::invalid_argument ("ring gaps must be > 0 deg");
-        s.ring_gaps.emplace_back (e.first * M_PI / 180.0, e.second * M_PI / 180.0);
-      }
-      std::sort (s.ring_gaps.begin (), s.ring_gaps.end ());
-      f->setSensor (s);
+      f->setSensor (ratfSensor (c));
       f->setSupport (c.ratf_support, c.ratf_support_kappa, 0.1, c.ratf_k);
       f->setArcReach (c.ratf_reach, c.ratf_reach_m);
       f->setPersistence (c.ratf_persistence);

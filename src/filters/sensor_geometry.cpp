@@ -44,7 +44,7 @@ namespace arcfilter
   }
 
   SensorGeometry
-  measureSensorGeometry (const pcl::PointCloud<PointXYZIL> &scan)
+  measureSensorGeometry (const pcl::PointCloud<PointXYZIL> &scan, bool quick)
   {
     SensorGeometry g;
     pcl::PointCloud<pcl::PointXYZ>::Ptr dirs (new pcl::PointCloud<pcl::PointXYZ>);
@@ -70,7 +70,7 @@ namespace arcfilter
     }
     pcl::KdTreeFLANN<pcl::PointXYZ> tree;
     tree.setInputCloud (dirs);
-    const std::size_t n = std::min (kSamples, g.returns);
+    const std::size_t n = std::min (quick ? kSamples / 4 : kSamples, g.returns);
     std::vector<std::size_t> sample_ids;
     for (std::size_t s = 0; s < n; ++s)
       sample_ids.push_back (s * g.returns / n);
@@ -177,6 +177,21 @@ namespace arcfilter
       g.why = "few returns have a neighbour along a ring";
       return g;
     }
+    // Rings: nearly every return has a neighbour along its ring, and the chords to them lie in one
+    // plane (on a pattern without rings, such as a rosette, they point every way).
+    auto decide = [&] {
+      g.azimuth_step_deg = da / kDeg;
+      g.chord_flatness = flatness;
+      if (g.along_ring_share >= 0.8 && flatness < 0.05)
+        g.pattern = "rings";
+      else
+        g.why = g.along_ring_share < 0.8 ? "few returns have a neighbour along a ring" : "the chords along rings do not lie across one axis";
+    };
+    if (quick)
+    {
+      decide ();
+      return g;
+    }
     // Pass 2: from each sample, the nearest return across the rings.
     std::vector<double> across;
     std::vector<std::pair<double, double> > by_elevation;
@@ -207,7 +222,6 @@ namespace arcfilter
       return g;
     }
     g.samples = across.size ();
-    g.azimuth_step_deg = da / kDeg;
     g.ring_spacing_deg = quantile (across, 0.5) / kDeg;
     g.ring_spacing_p10_deg = quantile (across, 0.1) / kDeg;
     g.ring_spacing_p90_deg = quantile (across, 0.9) / kDeg;
@@ -225,13 +239,7 @@ namespace arcfilter
         g.ring_gaps_deg.emplace_back ((bin + 0.5) * kBin, quantile (gaps, 0.5) / kDeg);
       b = e;
     }
-    // Rings: nearly every return has a neighbour along its ring, and the chords to them lie in one
-    // plane (on a pattern without rings, such as a rosette, they point every way).
-    g.chord_flatness = flatness;
-    if (g.along_ring_share >= 0.8 && flatness < 0.05)
-      g.pattern = "rings";
-    else
-      g.why = g.along_ring_share < 0.8 ? "few returns have a neighbour along a ring" : "the chords along rings do not lie across one axis";
+    decide ();
     return g;
   }
 }

@@ -29,6 +29,8 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <mutex>
+#include <shared_mutex>
 #include <sstream>
 #include <stdexcept>
 #include <sys/resource.h>
@@ -67,6 +69,47 @@ namespace arcfilter
       return 0;
     }
 
+    // How often the sensor's sampling is measured again (see runPipeline()).
+    constexpr std::size_t kGeometryEvery = 300, kGeometryMinGap = 20;
+    constexpr double kGeometryCountRatio = 1.5;
+
+    // A sampling that no longer fits: the pattern changed, or (rings) the azimuth step by more
+    // than the 1 % the estimate holds to and the few per cent a spin rate wanders (5 %), or the
+    // spin axis by a degree, or (no rings) the spacing twofold: the spacing between returns of a
+    // pattern without rings follows how much of its field returns (sky, ground), 1.5-fold within
+    // one simulated Mid-360 flight.
+    bool
+    samplingChanged (const SensorGeometry &was, const SensorGeometry &now)
+    {
+      if (was.pattern != now.pattern)
+        return true;
+      if (now.pattern == "rings")
+        return std::abs (now.azimuth_step_deg / was.azimuth_step_deg - 1.0) > 0.05 ||
+               std::abs (now.spin_axis.dot (was.spin_axis)) < std::cos (M_PI / 180.0);
+      return now.spacing_deg > 2.0 * was.spacing_deg || was.spacing_deg > 2.0 * now.spacing_deg;
+    }
+
+    std::string
+    samplingMessage (const std::filesystem::path &file, const SensorGeometry &was, const SensorGeometry &now,
+                     const FilterConfig &f)
+    {
+      auto describe = [] (const SensorGeometry &g) {
+        char s[96];
+        if (g.pattern == "rings")
+          std::snprintf (s, sizeof s, "rings, azimuth step %.3g deg", g.azimuth_step_deg);
+        else
+          std::snprintf (s, sizeof s, "no rings, spacing %.3g deg", g.spacing_deg);
+        return std::string (s);
+      };
+      char use[96];
+      if (f.type == "ratf" && f.rings)
+        std::snprintf (use, sizeof use, "azimuth step %g deg, ring spacing %g deg", f.azimuth_resolution_deg, f.elevation_step_deg);
+      else
+        std::snprintf (use, sizeof use, "azimuth step %g deg", f.azimuth_resolution_deg);
+      return file.filename ().string () + ": the sensor's sampling changed (" + describe (now) + ", was " + describe (was) +
+             "): filtering goes on with " + use;
+    }
+
     std::string
     registrationWarning (const RegistrationCheck &r, const SequenceReader &reader, const std::string &filter)
     {
@@ -91,59 +134,77 @@ namespace arcfilter
     return (f.type == "ratf" && !(f.azimuth_given && f.ring_spacing_given)) || (f.type == "dror" && !f.azimuth_given);
   }
 
+  namespace
+  {
+    // A cloud in the local world frame, with its sensor pose, back in the sensor's frame.
+    pcl::PointCloud<PointXYZIL>
+    inSensorFrame (const pcl::PointCloud<PointXYZIL> &world)
+    {
+      pcl::PointCloud<PointXYZIL> sensor = world;
+      const Eigen::Matrix3f to_sensor = world.sensor_orientation_.conjugate ().toRotationMatrix ();
+      const Eigen::Vector3f o = world.sensor_origin_.head<3> ();
+      for (auto &p : sensor)
+        p.getVector3fMap () = to_sensor * (p.getVector3fMap () - o);
+      return sensor;
+    }
+
+    std::string
+    useSensorGeometry (const pcl::PointCloud<PointXYZIL> &sensor, FilterConfig &f, SensorGeometry &measured)
+    {
+      measured = measureSensorGeometry (sensor);
+      if (!measured.measured)
+        return "defaults: " + measured.why;
+      if (measured.pattern != "rings")
+      {
+        // A pattern without rings (a rosette, a scattered band): the support radius scales with the
+        // spacing between neighbouring returns, and the rules that walk rings (R8, R4) have none to
+        // walk, unless the user gave a ring spacing.
+        if (!f.azimuth_given)
+          f.azimuth_resolution_deg = std::max (0.001, std::round (measured.spacing_deg * 1000.0) / 1000.0);
+        if (f.type == "ratf" && !f.ring_spacing_given)
+        {
+          f.rings = false;
+          f.ratf_ring_support = f.ratf_free_space = false;
+        }
+        return "measured: no rings (" + measured.why + "): the spacing between returns for the azimuth step" +
+               (f.type == "ratf" && !f.ring_spacing_given ? ", ring rules off" : "");
+      }
+      // The estimates hold to about 1 %: kept to the digits that carry it, so that a sensor measured
+      // at 0.2 deg is filtered exactly as one given 0.2.
+      if (!f.azimuth_given)
+        f.azimuth_resolution_deg = std::round (measured.azimuth_step_deg * 1000.0) / 1000.0;
+      // R8 looks for the nearest ring above or below a return: its window takes the gap that 90 %
+      // of returns have to their nearest ring, so that a sensor's sparse rings (a VLP-32C's top,
+      // an HDL-64E's lower block) are bridged as its dense ones are.
+      if (!f.ring_spacing_given && f.type == "ratf")
+      {
+        f.elevation_step_deg = std::round (measured.ring_spacing_p90_deg * 100.0) / 100.0;
+        // Where the rings crowd or thin out, the window takes the gap at the return's own elevation.
+        f.ring_gaps_deg.clear ();
+        for (const auto &e : measured.ring_gaps_deg)
+          f.ring_gaps_deg.emplace_back (e.first, std::round (e.second * 100.0) / 100.0);
+      }
+      // A tilt below half a degree moves the elevations of R8's neighbours (a few steps apart in
+      // azimuth) by thousandths of a degree: the sensor's own z is kept.
+      if (f.type == "ratf" && measured.tilt_deg >= 0.5)
+        for (int k = 0; k < 3; ++k)
+          f.spin_axis[k] = measured.spin_axis[k];
+      return f.azimuth_given || f.ring_spacing_given ? "measured, where not given" : "measured";
+    }
+  }
+
   std::string
   applySensorGeometry (const Scan &first, bool points_in_world, const Eigen::Vector3d &origin, FilterConfig &f,
                        SensorGeometry &measured)
   {
-    pcl::PointCloud<PointXYZIL> sensor = *first.points;
-    if (points_in_world)  // back into the sensor frame, from the local frame (georeferenced points)
-    {
-      toWorldFrame (first, true, sensor, origin);
-      const Eigen::Matrix3f to_sensor = sensor.sensor_orientation_.conjugate ().toRotationMatrix ();
-      const Eigen::Vector3f o = sensor.sensor_origin_.head<3> ();
-      for (auto &p : sensor)
-        p.getVector3fMap () = to_sensor * (p.getVector3fMap () - o);
-    }
-    measured = measureSensorGeometry (sensor);
-    if (!measured.measured)
-      return "defaults: " + measured.why;
-    if (measured.pattern != "rings")
-    {
-      // A pattern without rings (a rosette, a scattered band): the support radius scales with the
-      // spacing between neighbouring returns, and the rules that walk rings (R8, R4) have none to
-      // walk, unless the user gave a ring spacing.
-      if (!f.azimuth_given)
-        f.azimuth_resolution_deg = std::max (0.001, std::round (measured.spacing_deg * 1000.0) / 1000.0);
-      if (f.type == "ratf" && !f.ring_spacing_given)
-      {
-        f.rings = false;
-        f.ratf_ring_support = f.ratf_free_space = false;
-      }
-      return "measured: no rings (" + measured.why + "): the spacing between returns for the azimuth step" +
-             (f.type == "ratf" && !f.ring_spacing_given ? ", ring rules off" : "");
-    }
-    // The estimates hold to about 1 %: kept to the digits that carry it, so that a sensor measured
-    // at 0.2 deg is filtered exactly as one given 0.2.
-    if (!f.azimuth_given)
-      f.azimuth_resolution_deg = std::round (measured.azimuth_step_deg * 1000.0) / 1000.0;
-    // R8 looks for the nearest ring above or below a return: its window takes the gap that 90 %
-    // of returns have to their nearest ring, so that a sensor's sparse rings (a VLP-32C's top,
-    // an HDL-64E's lower block) are bridged as its dense ones are.
-    if (!f.ring_spacing_given && f.type == "ratf")
-    {
-      f.elevation_step_deg = std::round (measured.ring_spacing_p90_deg * 100.0) / 100.0;
-      // Where the rings crowd or thin out, the window takes the gap at the return's own elevation.
-      f.ring_gaps_deg.clear ();
-      for (const auto &e : measured.ring_gaps_deg)
-        f.ring_gaps_deg.emplace_back (e.first, std::round (e.second * 100.0) / 100.0);
-    }
-    // A tilt below half a degree moves the elevations of R8's neighbours (a few steps apart in
-    // azimuth) by thousandths of a degree: the sensor's own z is kept.
-    if (f.type == "ratf" && measured.tilt_deg >= 0.5)
-      for (int k = 0; k < 3; ++k)
-        f.spin_axis[k] = measured.spin_axis[k];
-    return f.azimuth_given || f.ring_spacing_given ? "measured, where not given" : "measured";
+    if (!points_in_world)
+      return useSensorGeometry (*first.points, f, measured);
+    // back into the sensor frame, from the local frame (georeferenced points)
+    pcl::PointCloud<PointXYZIL> world;
+    toWorldFrame (first, true, world, origin);
+    return useSensorGeometry (inSensorFrame (world), f, measured);
   }
+
 
   std::unique_ptr<OctoMapBatchSink>
   makeMapSink (const PipelineConfig &cfg)
@@ -238,6 +299,7 @@ namespace arcfilter
 
     // The sensor's sampling, where the user gave none: from the first scan with returns enough to
     // measure (a scanner looking down from its pad may see nothing at first), among the first 20.
+    std::size_t geometry_returns = 0;  // finite returns of the scan last measured
     if (have_first && needsSensorGeometry (cfg.filter))
     {
       Scan later;
@@ -249,8 +311,11 @@ namespace arcfilter
             reader.read (j, later, bytes);
           const Scan &scan = j > first.index ? later : first;
           FilterConfig measured = cfg.filter;
+          const auto t0 = Clock::now ();
           m.geometry_use = applySensorGeometry (scan, cfg.world_frame, origin, measured, m.geometry);
+          m.geometry_ms += msBetween (t0, Clock::now ());
           m.geometry_scan = scan.index;
+          geometry_returns = scan.points->size () - scan.non_finite;
           if (m.geometry.measured || j + 1 == end)
           {
             m.filter = measured;
@@ -303,6 +368,13 @@ namespace arcfilter
     // unchanged: while they are, ratf measures again at scans 2P, 4P, ... and then every 100 scans
     // (P its span), against the scan P before, and turns its memory off for good once they move.
     bool watching = ratf && m.registration.verdict == RegistrationCheck::Verdict::Registered;
+    // The sensor's sampling may change during a run (another spin rate, another sensor in a list
+    // of inputs): measured again every kGeometryEvery scans, and sooner when a scan's return count
+    // moves by kGeometryCountRatio from the last measured one's (a spin rate twice as fast halves
+    // the returns of a rotation), but never twice within kGeometryMinGap scans.
+    const bool refresh_geometry = needsSensorGeometry (cfg.filter) && m.geometry.measured;
+    std::size_t geometry_at = m.geometry_scan;
+    SensorGeometry geometry_now = m.geometry;
     std::deque<std::pair<std::size_t, pcl::PointCloud<PointXYZIL>::ConstPtr> > recent;
     std::size_t next_check = 2 * span;
 
@@ -384,11 +456,14 @@ namespace arcfilter
     // With threads, what ratf derives from a scan alone (half its time) is made off the filtering
     // thread when possible (with N = 2 when the other thread has nothing else to do), so that the
     // filtering thread, the pipeline's serial path, does only the rest.
+    // prepare() reads the filter's settings: a new sensor geometry is set while none runs.
+    std::shared_mutex settings;
     ScanPrefetcher::Prepare prepare;
     if (prefetch && ratf)
-      prepare = [ratf, pool = detail::RecyclingPool<RangeAwareTemporalFilter<PointXYZIL>::Prepared>::create ()] (
+      prepare = [ratf, &settings, pool = detail::RecyclingPool<RangeAwareTemporalFilter<PointXYZIL>::Prepared>::create ()] (
                   const pcl::PointCloud<PointXYZIL> &world) {
         auto p = pool->take ();
+        std::shared_lock<std::shared_mutex> lock (settings);
         ratf->prepare (world, *p);
         return std::shared_ptr<const void> (std::move (p));
       };
@@ -490,6 +565,46 @@ namespace arcfilter
           }
           if (!watching)
             recent.clear ();
+        }
+        if (refresh_geometry && scan->index >= geometry_at + kGeometryMinGap)
+        {
+          const std::size_t returns = world->size () - scan->non_finite;
+          const double ratio = static_cast<double> (returns + 1) / static_cast<double> (geometry_returns + 1);
+          if (scan->index >= geometry_at + kGeometryEvery || ratio > kGeometryCountRatio || ratio * kGeometryCountRatio < 1.0)
+          {
+            // A quick look first (a quarter of the samples, the steps along the rings only); the
+            // whole measurement only when that no longer fits.
+            FilterConfig next = cfg.filter;
+            SensorGeometry g;
+            const auto t0 = Clock::now ();
+            const pcl::PointCloud<PointXYZIL> sensor = inSensorFrame (*world);
+            const SensorGeometry quick = measureSensorGeometry (sensor, true);
+            const bool changed = quick.measured && samplingChanged (geometry_now, quick) &&
+                                 (useSensorGeometry (sensor, next, g), g.measured && samplingChanged (geometry_now, g));
+            m.geometry_ms += msBetween (t0, Clock::now ());
+            ++m.geometry_checks;
+            geometry_at = scan->index;
+            geometry_returns = returns;
+            if (changed)
+            {
+              // The metrics' filter block stays the first epoch's; the epochs list the later ones.
+              filter_cfg.azimuth_resolution_deg = next.azimuth_resolution_deg;
+              filter_cfg.elevation_step_deg = next.elevation_step_deg;
+              std::copy (next.spin_axis, next.spin_axis + 3, filter_cfg.spin_axis);
+              filter_cfg.rings = next.rings;
+              filter_cfg.ring_gaps_deg = next.ring_gaps_deg;
+              filter_cfg.ratf_ring_support = next.ratf_ring_support;
+              filter_cfg.ratf_free_space = next.ratf_free_space;
+              {
+                std::unique_lock<std::shared_mutex> lock (settings);
+                setSensorGeometry (*filter, filter_cfg);
+              }
+              m.geometry_epochs.push_back ({scan->index, g, next.azimuth_resolution_deg, next.elevation_step_deg, next.rings});
+              if (warn)
+                effects.post ([&, message = samplingMessage (scan->path, geometry_now, g, next)] { warn (message); });
+              geometry_now = g;
+            }
+          }
         }
         const std::shared_ptr<pcl::Indices> kept_ptr = kept_pool->take ();
         pcl::Indices &kept = *kept_ptr;

@@ -103,6 +103,13 @@ namespace arcfilter
       auto &g = j["sensor_geometry"];
       g["use"] = geometry_use;
       g["scan"] = geometry_scan;
+      g["checks"] = geometry_checks;
+      g["ms"] = geometry_ms;
+      auto &e = g["epochs"];
+      e = nlohmann::ordered_json::array ();
+      for (const auto &x : geometry_epochs)
+        e.push_back ({{"scan", x.scan}, {"pattern", x.geometry.pattern}, {"azimuth_resolution_deg", x.azimuth_resolution_deg},
+                      {"ring_spacing_deg", x.ring_spacing_deg}, {"rings", x.rings}, {"tilt_deg", x.geometry.tilt_deg}});
       g["returns"] = s.returns;
       if (s.measured)
       {

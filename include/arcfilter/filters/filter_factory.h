@@ -82,4 +82,9 @@ namespace arcfilter
     * \throws std::invalid_argument for an unknown type or an invalid parameter.
     */
   pcl::FilterIndices<PointXYZIL>::Ptr makeFilter (const FilterConfig &config);
+
+  /** \brief Give a filter makeFilter() built the sensor geometry of \a config (ratf: its Sensor
+    * and the ring rules it enables; DROR: its azimuth step), keeping everything it has learnt.
+    * Other filters read no geometry. \throws std::invalid_argument as makeFilter(). */
+  void setSensorGeometry (pcl::FilterIndices<PointXYZIL> &filter, const FilterConfig &config);
 }

@@ -89,8 +89,13 @@ namespace arcfilter
         filter_name_ = "RangeAwareTemporalFilter";
       }
 
-      /** \brief Sensor geometry. */
-      void setSensor (const Sensor &s) { sensor_ = s; }
+      /** \brief Sensor geometry. Between scans it keeps what the filter has learnt, except R4's
+        * range images, which are of the old sampling. */
+      void setSensor (const Sensor &s)
+      {
+        sensor_ = s;
+        free_space_veto_.clear ();
+      }
       const Sensor &getSensor () const { return sensor_; }
 
       /** \brief R1: radius multiplier kappa (default 3), R_min in m (default 0.1), K (default 1). */

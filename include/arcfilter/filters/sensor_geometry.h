@@ -59,6 +59,8 @@ namespace arcfilter
   };
 
   /** \brief The sampling geometry of \a scan, whose points are in the sensor frame (the sensor at
-    * the origin). Deterministic; about 20-60 ms for 120k returns. */
-  SensorGeometry measureSensorGeometry (const pcl::PointCloud<PointXYZIL> &scan);
+    * the origin). Deterministic; about 20-60 ms for 120k returns. With \a quick, only what tells
+    * one sensor or spin rate from another (the pattern, the spacing, the spin axis and dA), from
+    * a quarter of the samples: the check that a measured sampling still fits. */
+  SensorGeometry measureSensorGeometry (const pcl::PointCloud<PointXYZIL> &scan, bool quick = false);
 }

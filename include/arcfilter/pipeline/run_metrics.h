@@ -52,6 +52,18 @@ namespace arcfilter
     SensorGeometry geometry;             ///< measured from scan geometry_scan, when the filter needs it
     std::size_t geometry_scan = 0;
     std::string geometry_use;            ///< how the filter used it; empty: not measured
+    /// The sensor's sampling as it changed during the run: each later epoch's first scan, what
+    /// was measured there and the step and spacing the filter took from it.
+    struct GeometryEpoch
+    {
+      std::size_t scan = 0;
+      SensorGeometry geometry;
+      double azimuth_resolution_deg = 0.0, ring_spacing_deg = 0.0;
+      bool rings = true;
+    };
+    std::vector<GeometryEpoch> geometry_epochs;
+    std::size_t geometry_checks = 0;     ///< measurements after the first, to see whether it still fits
+    double geometry_ms = 0.0;            ///< all measurements of the sampling, ms
     RegistrationCheck registration;      ///< whether the poses register the scans, for a filter with memory
     double octree_resolution = 1.0;
     /// The local frame's origin in the world frame: the map holds world - origin (see localOrigin()).
