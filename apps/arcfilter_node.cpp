@@ -333,6 +333,8 @@ namespace
             if (g.measured || ++geometry_tries_ == 20)
             {
               geometry_tries_ = 20;
+              if (g.measured)  // and looked at again as the clouds go on (as pcd_filter)
+                watch_.emplace (o_.cfg.filter, g, received_ - 1, scan->points->size () - scan->non_finite);
               o_.cfg.filter = trial;
               filter_ = arcfilter::makeFilter (o_.cfg.filter);
               ROS_INFO ("arcfilter_node: sensor: azimuth step %g deg, ring spacing %g deg (%s)",
@@ -340,6 +342,14 @@ namespace
             }
           }
           arcfilter::toWorldFrame (*scan, o_.cfg.world_frame, *world, *origin_);
+          arcfilter::FilterConfig next;
+          arcfilter::SensorGeometry g;
+          if (watch_ && watch_->look (received_ - 1, *world, world->size () - scan->non_finite, next, g))
+          {
+            arcfilter::takeSensorGeometry (o_.cfg.filter, next);
+            arcfilter::setSensorGeometry (*filter_, o_.cfg.filter);
+            ROS_INFO ("arcfilter_node: %s", watch_->message (file, o_.cfg.filter).c_str ());
+          }
         }
         catch (const std::exception &e)
         {
@@ -448,6 +458,7 @@ namespace
       std::string world_frame_;
       std::optional<Eigen::Vector3d> origin_;
       int geometry_tries_ = 0;
+      std::optional<arcfilter::SamplingWatch> watch_;
       std::deque<Pending> pending_;
       std::vector<std::pair<sensor_msgs::PointCloud2::ConstPtr, pcl::PointCloud<arcfilter::PointXYZIL>::Ptr>> held_;
       std::string fatal_;

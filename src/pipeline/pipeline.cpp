@@ -30,6 +30,7 @@
 #include <fstream>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <shared_mutex>
 #include <sstream>
 #include <stdexcept>
@@ -67,47 +68,6 @@ namespace arcfilter
       if (dynamic_cast<TemporalProbabilisticRadiusFilter<PointXYZIL> *> (filter))
         return c.buffer_scans - 1;
       return 0;
-    }
-
-    // How often the sensor's sampling is measured again (see runPipeline()).
-    constexpr std::size_t kGeometryEvery = 300, kGeometryMinGap = 20;
-    constexpr double kGeometryCountRatio = 1.5;
-
-    // A sampling that no longer fits: the pattern changed, or (rings) the azimuth step by more
-    // than the 1 % the estimate holds to and the few per cent a spin rate wanders (5 %), or the
-    // spin axis by a degree, or (no rings) the spacing twofold: the spacing between returns of a
-    // pattern without rings follows how much of its field returns (sky, ground), 1.5-fold within
-    // one simulated Mid-360 flight.
-    bool
-    samplingChanged (const SensorGeometry &was, const SensorGeometry &now)
-    {
-      if (was.pattern != now.pattern)
-        return true;
-      if (now.pattern == "rings")
-        return std::abs (now.azimuth_step_deg / was.azimuth_step_deg - 1.0) > 0.05 ||
-               std::abs (now.spin_axis.dot (was.spin_axis)) < std::cos (M_PI / 180.0);
-      return now.spacing_deg > 2.0 * was.spacing_deg || was.spacing_deg > 2.0 * now.spacing_deg;
-    }
-
-    std::string
-    samplingMessage (const std::filesystem::path &file, const SensorGeometry &was, const SensorGeometry &now,
-                     const FilterConfig &f)
-    {
-      auto describe = [] (const SensorGeometry &g) {
-        char s[96];
-        if (g.pattern == "rings")
-          std::snprintf (s, sizeof s, "rings, azimuth step %.3g deg", g.azimuth_step_deg);
-        else
-          std::snprintf (s, sizeof s, "no rings, spacing %.3g deg", g.spacing_deg);
-        return std::string (s);
-      };
-      char use[96];
-      if (f.type == "ratf" && f.rings)
-        std::snprintf (use, sizeof use, "azimuth step %g deg, ring spacing %g deg", f.azimuth_resolution_deg, f.elevation_step_deg);
-      else
-        std::snprintf (use, sizeof use, "azimuth step %g deg", f.azimuth_resolution_deg);
-      return file.filename ().string () + ": the sensor's sampling changed (" + describe (now) + ", was " + describe (was) +
-             "): filtering goes on with " + use;
     }
 
     std::string
@@ -205,6 +165,105 @@ namespace arcfilter
     return useSensorGeometry (inSensorFrame (world), f, measured);
   }
 
+
+  namespace
+  {
+    // How often the sampling is looked at again: every kEvery scans, and sooner when a scan's
+    // return count moves by kCountRatio from the last measured one's (a spin rate twice as fast
+    // halves the returns of a rotation), but never within kMinGap scans of the last look.
+    constexpr std::size_t kEvery = 300, kMinGap = 20;
+    constexpr double kCountRatio = 1.5;
+
+    // A sampling that no longer fits: the pattern changed, or (rings) the azimuth step by more
+    // than the 1 % the estimate holds to and the few per cent a spin rate wanders (5 %), or the
+    // spin axis by a degree, or (no rings) the spacing twofold: the spacing between returns of a
+    // pattern without rings follows how much of its field returns (sky, ground), 1.5-fold within
+    // one simulated Mid-360 flight.
+    bool
+    samplingChanged (const SensorGeometry &was, const SensorGeometry &now)
+    {
+      if (was.pattern != now.pattern)
+        return true;
+      if (now.pattern == "rings")
+        return std::abs (now.azimuth_step_deg / was.azimuth_step_deg - 1.0) > 0.05 ||
+               std::abs (now.spin_axis.dot (was.spin_axis)) < std::cos (M_PI / 180.0);
+      return now.spacing_deg > 2.0 * was.spacing_deg || was.spacing_deg > 2.0 * now.spacing_deg;
+    }
+
+    std::string
+    samplingMessage (const std::filesystem::path &file, const SensorGeometry &was, const SensorGeometry &now,
+                     const FilterConfig &f)
+    {
+      auto describe = [] (const SensorGeometry &g) {
+        char s[96];
+        if (g.pattern == "rings")
+          std::snprintf (s, sizeof s, "rings, azimuth step %.3g deg", g.azimuth_step_deg);
+        else
+          std::snprintf (s, sizeof s, "no rings, spacing %.3g deg", g.spacing_deg);
+        return std::string (s);
+      };
+      char use[96];
+      if (f.type == "ratf" && f.rings)
+        std::snprintf (use, sizeof use, "azimuth step %g deg, ring spacing %g deg", f.azimuth_resolution_deg, f.elevation_step_deg);
+      else
+        std::snprintf (use, sizeof use, "azimuth step %g deg", f.azimuth_resolution_deg);
+      return file.filename ().string () + ": the sensor's sampling changed (" + describe (now) + ", was " + describe (was) +
+             "): filtering goes on with " + use;
+    }
+
+  }
+
+  SamplingWatch::SamplingWatch (const FilterConfig &user, const SensorGeometry &first, std::size_t scan, std::size_t returns)
+    : user_ (user), current_ (first), at_ (scan), returns_ (returns)
+  {
+  }
+
+  bool
+  SamplingWatch::look (std::size_t index, const pcl::PointCloud<PointXYZIL> &world, std::size_t returns, FilterConfig &next,
+                       SensorGeometry &measured)
+  {
+    if (index < at_ + kMinGap)
+      return false;
+    const double ratio = static_cast<double> (returns + 1) / static_cast<double> (returns_ + 1);
+    if (!(index >= at_ + kEvery || ratio > kCountRatio || ratio * kCountRatio < 1.0))
+      return false;
+    // A quick look first (a quarter of the samples, the steps along the rings only); the whole
+    // measurement only when that no longer fits.
+    const auto t0 = Clock::now ();
+    const pcl::PointCloud<PointXYZIL> sensor = inSensorFrame (world);
+    const SensorGeometry quick = measureSensorGeometry (sensor, true);
+    next = user_;
+    const bool changed = quick.measured && samplingChanged (current_, quick) &&
+                         (useSensorGeometry (sensor, next, measured), measured.measured && samplingChanged (current_, measured));
+    ms_ += msBetween (t0, Clock::now ());
+    ++looks_;
+    at_ = index;
+    returns_ = returns;
+    if (changed)
+    {
+      previous_ = current_;
+      current_ = measured;
+    }
+    return changed;
+  }
+
+  std::string
+  SamplingWatch::message (const std::filesystem::path &file, const FilterConfig &used) const
+  {
+    return samplingMessage (file, previous_, current_, used);
+  }
+
+  void
+  takeSensorGeometry (FilterConfig &to, const FilterConfig &from)
+  {
+    to.azimuth_resolution_deg = from.azimuth_resolution_deg;
+    to.elevation_step_deg = from.elevation_step_deg;
+    std::copy (from.spin_axis, from.spin_axis + 3, to.spin_axis);
+    to.rings = from.rings;
+    to.ring_gaps_deg = from.ring_gaps_deg;
+    to.ratf_ring_support = from.ratf_ring_support;
+    to.ratf_free_space = from.ratf_free_space;
+  }
 
   std::unique_ptr<OctoMapBatchSink>
   makeMapSink (const PipelineConfig &cfg)
@@ -369,12 +428,10 @@ namespace arcfilter
     // (P its span), against the scan P before, and turns its memory off for good once they move.
     bool watching = ratf && m.registration.verdict == RegistrationCheck::Verdict::Registered;
     // The sensor's sampling may change during a run (another spin rate, another sensor in a list
-    // of inputs): measured again every kGeometryEvery scans, and sooner when a scan's return count
-    // moves by kGeometryCountRatio from the last measured one's (a spin rate twice as fast halves
-    // the returns of a rotation), but never twice within kGeometryMinGap scans.
-    const bool refresh_geometry = needsSensorGeometry (cfg.filter) && m.geometry.measured;
-    std::size_t geometry_at = m.geometry_scan;
-    SensorGeometry geometry_now = m.geometry;
+    // of inputs).
+    std::optional<SamplingWatch> watch;
+    if (needsSensorGeometry (cfg.filter) && m.geometry.measured)
+      watch.emplace (cfg.filter, m.geometry, m.geometry_scan, geometry_returns);
     std::deque<std::pair<std::size_t, pcl::PointCloud<PointXYZIL>::ConstPtr> > recent;
     std::size_t next_check = 2 * span;
 
@@ -432,6 +489,11 @@ namespace arcfilter
       }
       sink.flush ();
       m.points_removed = m.points_in - m.points_kept;
+      if (watch)
+      {
+        m.geometry_checks = watch->looks ();
+        m.geometry_ms += watch->ms ();
+      }
       m.points_out_of_map_range = sink.outOfRange ();
       m.occupied_voxels = sink.countOccupiedVoxels ();
       m.map_memory_bytes = sink.tree ().memoryUsage ();
@@ -566,44 +628,21 @@ namespace arcfilter
           if (!watching)
             recent.clear ();
         }
-        if (refresh_geometry && scan->index >= geometry_at + kGeometryMinGap)
+        if (watch)
         {
-          const std::size_t returns = world->size () - scan->non_finite;
-          const double ratio = static_cast<double> (returns + 1) / static_cast<double> (geometry_returns + 1);
-          if (scan->index >= geometry_at + kGeometryEvery || ratio > kGeometryCountRatio || ratio * kGeometryCountRatio < 1.0)
+          FilterConfig next;
+          SensorGeometry g;
+          if (watch->look (scan->index, *world, world->size () - scan->non_finite, next, g))
           {
-            // A quick look first (a quarter of the samples, the steps along the rings only); the
-            // whole measurement only when that no longer fits.
-            FilterConfig next = cfg.filter;
-            SensorGeometry g;
-            const auto t0 = Clock::now ();
-            const pcl::PointCloud<PointXYZIL> sensor = inSensorFrame (*world);
-            const SensorGeometry quick = measureSensorGeometry (sensor, true);
-            const bool changed = quick.measured && samplingChanged (geometry_now, quick) &&
-                                 (useSensorGeometry (sensor, next, g), g.measured && samplingChanged (geometry_now, g));
-            m.geometry_ms += msBetween (t0, Clock::now ());
-            ++m.geometry_checks;
-            geometry_at = scan->index;
-            geometry_returns = returns;
-            if (changed)
+            // The metrics' filter block stays the first epoch's; the epochs list the later ones.
+            takeSensorGeometry (filter_cfg, next);
             {
-              // The metrics' filter block stays the first epoch's; the epochs list the later ones.
-              filter_cfg.azimuth_resolution_deg = next.azimuth_resolution_deg;
-              filter_cfg.elevation_step_deg = next.elevation_step_deg;
-              std::copy (next.spin_axis, next.spin_axis + 3, filter_cfg.spin_axis);
-              filter_cfg.rings = next.rings;
-              filter_cfg.ring_gaps_deg = next.ring_gaps_deg;
-              filter_cfg.ratf_ring_support = next.ratf_ring_support;
-              filter_cfg.ratf_free_space = next.ratf_free_space;
-              {
-                std::unique_lock<std::shared_mutex> lock (settings);
-                setSensorGeometry (*filter, filter_cfg);
-              }
-              m.geometry_epochs.push_back ({scan->index, g, next.azimuth_resolution_deg, next.elevation_step_deg, next.rings});
-              if (warn)
-                effects.post ([&, message = samplingMessage (scan->path, geometry_now, g, next)] { warn (message); });
-              geometry_now = g;
+              std::unique_lock<std::shared_mutex> lock (settings);
+              setSensorGeometry (*filter, filter_cfg);
             }
+            m.geometry_epochs.push_back ({scan->index, g, next.azimuth_resolution_deg, next.elevation_step_deg, next.rings});
+            if (warn)
+              effects.post ([&, message = watch->message (scan->path, next)] { warn (message); });
           }
         }
         const std::shared_ptr<pcl::Indices> kept_ptr = kept_pool->take ();

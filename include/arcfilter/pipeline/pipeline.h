@@ -51,6 +51,39 @@ namespace arcfilter
   std::string applySensorGeometry (const Scan &first, bool points_in_world, const Eigen::Vector3d &origin,
                                    FilterConfig &filter, SensorGeometry &measured);
 
+  /** \brief After the first measurement of a run's sampling (applySensorGeometry()), whether it
+    * still fits: looked at again every 300 scans, and sooner when a scan's return count is 1.5
+    * times the last measured scan's or under 2/3 of it, never within 20 scans of the last look;
+    * a quick measurement first, the whole one when that no longer fits. Decided by the scans
+    * alone, so a rerun decides the same. See docs/filters.md, "Measured again". */
+  class SamplingWatch
+  {
+    public:
+      /** \brief \a user: the filter options as given; \a first: measured at scan \a scan, of
+        * \a returns finite returns. */
+      SamplingWatch (const FilterConfig &user, const SensorGeometry &first, std::size_t scan, std::size_t returns);
+      /** \brief Look at scan \a index (\a world: in the local frame with its sensor pose, \a returns
+        * finite) if due. True when the sampling changed: \a next holds the user's options with
+        * the new geometry (takeSensorGeometry() copies it), \a measured what was measured. */
+      bool look (std::size_t index, const pcl::PointCloud<PointXYZIL> &world, std::size_t returns, FilterConfig &next,
+                 SensorGeometry &measured);
+      /** \brief The line that says what changed, at \a file, after a look that returned true. */
+      std::string message (const std::filesystem::path &file, const FilterConfig &used) const;
+      std::size_t looks () const { return looks_; }
+      double ms () const { return ms_; }   ///< time of all looks
+
+    private:
+      FilterConfig user_;
+      SensorGeometry current_, previous_;
+      std::size_t at_, returns_;
+      std::size_t looks_ = 0;
+      double ms_ = 0.0;
+  };
+
+  /** \brief Copy what applySensorGeometry() sets (steps, axis, rings, ring gaps, ring rules) from
+    * \a from into \a to. */
+  void takeSensorGeometry (FilterConfig &to, const FilterConfig &from);
+
   /** \brief The map sink of a run with \a config (resolution, probabilities, clamping, rays). */
   std::unique_ptr<OctoMapBatchSink> makeMapSink (const PipelineConfig &config);
 
