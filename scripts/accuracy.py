@@ -234,11 +234,8 @@ def main():
         for f in a.filters + abl:
             k = 'kitti/%s' % f
             if k not in res:
-                # The HDL-64E's geometry at KITTI's 10 Hz: 0.18 deg between a laser's returns (0.09
-                # at 5 Hz; measured in these frames: median 0.179), 64 lasers over 26.9 deg.
-                geometry = {'dror': ['--azimuth-resolution', '0.18']}.get(f, ['--azimuth-resolution', '0.18', '--ring-spacing', '0.4']
-                                                                            if f.startswith('ratf') else [])
-                res[k] = filter_and_score(a.build, raw, a.work, f, geometry)
+                # No sensor option: ratf and DROR measure the HDL-64E's sampling from the frames.
+                res[k] = filter_and_score(a.build, raw, a.work, f, [])
                 sys.stderr.write('%s real voxels lost %d\n' % (k, res[k]['voxel']['fp']))
                 save()
     if 'wads' in a.sets:

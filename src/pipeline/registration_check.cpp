@@ -122,7 +122,8 @@ namespace arcfilter
       }
     }
     r.overlap = static_cast<double> (near) / static_cast<double> (aligned.size ());
-    r.across_m = normals > 0 ? std::sqrt (across2 / static_cast<double> (normals)) : 0.0;
+    // A scene of poles and wires has no surface to slide along: the motion counts whole there.
+    r.across_m = 4 * normals >= near && normals > 0 ? std::sqrt (across2 / static_cast<double> (normals)) : r.displacement_m;
     r.measured = true;
     return r;
   }

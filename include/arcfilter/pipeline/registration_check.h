@@ -36,7 +36,8 @@ namespace arcfilter
     double displacement_m = 0.0; ///< D = |t| + 2 rho_med sin(theta / 2)
     /// The motion across the scene: the RMS, over the sampled points that overlap (below), of
     /// each one's move along the normal of the earlier scan's surface where it lands. A slide
-    /// along a surface (a flat pad, a wall along the path) moves nothing off it.
+    /// along a surface (a flat pad, a wall along the path) moves nothing off it. D when under a
+    /// quarter of those points lie on a surface (poles, wires).
     double across_m = 0.0;
     double translation_m = 0.0;  ///< |t| of the residual motion
     double rotation_deg = 0.0;   ///< theta of the residual motion
