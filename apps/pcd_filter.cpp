@@ -693,7 +693,10 @@ main (int argc, char **argv)
         std::printf (", ring spacing %g deg", metrics.filter.elevation_step_deg);
       if (g.measured && g.pattern == "rings" && g.tilt_deg >= 0.5)
         std::printf (", spin axis (%.3f, %.3f, %.3f)", g.spin_axis.x (), g.spin_axis.y (), g.spin_axis.z ());
-      std::printf (" (%s, from %s)\n", metrics.geometry_use.c_str (), from.c_str ());
+      std::printf (" (%s, from %s)", metrics.geometry_use.c_str (), from.c_str ());
+      if (g.measured)
+        std::printf ("; its returns reach %.0f m (99 %%)", g.range_p99_m);
+      std::printf ("\n");
       for (const auto &e : metrics.geometry_epochs)
       {
         const std::string at = e.scan < metrics.inputs.size () ? std::filesystem::path (metrics.inputs[e.scan]).filename ().string () : "";

@@ -1291,6 +1291,21 @@ TEST (PcdFilter, EachSimulatedSensorIsMeasuredAsItsModelBuiltIt)
     const auto j = loadJson (json);
     const auto &g = j["sensor_geometry"];
     EXPECT_EQ (g["pattern"], w.pattern) << g.dump ();
+    {
+      // How far the returns reach: the 99th percentile of the measured scan's ranges beyond the
+      // airframe (0.5 m), in the sensor frame.
+      char name[32];
+      std::snprintf (name, sizeof name, "%06d.pcd", g["scan"].get<int> ());
+      pcl::PointCloud<pcl::PointXYZ> c;
+      ASSERT_EQ (pcl::io::loadPCDFile ((in / name).string (), c), 0);
+      std::vector<double> ranges;
+      for (const auto &p : c)
+        if (p.getVector3fMap ().norm () > 0.5f)
+          ranges.push_back (p.getVector3fMap ().norm ());
+      std::sort (ranges.begin (), ranges.end ());
+      ASSERT_FALSE (ranges.empty ());
+      EXPECT_NEAR (g["range_p99_m"].get<double> (), ranges[static_cast<std::size_t> (0.99 * (ranges.size () - 1) + 0.5)], 0.01);
+    }
     if (std::string (w.pattern) == "rings")
     {
       EXPECT_NEAR (j["filter"]["azimuth_resolution_deg"].get<double> (), w.da, 0.001);

@@ -49,6 +49,7 @@ namespace arcfilter
     SensorGeometry g;
     pcl::PointCloud<pcl::PointXYZ>::Ptr dirs (new pcl::PointCloud<pcl::PointXYZ>);
     dirs->reserve (scan.size ());
+    std::vector<double> ranges;  // per direction
     Eigen::Matrix3d moment = Eigen::Matrix3d::Zero ();
     for (const auto &p : scan)
     {
@@ -61,8 +62,10 @@ namespace arcfilter
       const Eigen::Vector3d u = v / r;
       moment += u * u.transpose ();
       dirs->push_back (pcl::PointXYZ (static_cast<float> (u.x ()), static_cast<float> (u.y ()), static_cast<float> (u.z ())));
+      ranges.push_back (r);
     }
     g.returns = dirs->size ();
+    g.range_p99_m = quantile (ranges, 0.99);
     if (g.returns < kMinReturns)
     {
       g.why = "too few returns (" + std::to_string (g.returns) + ") to measure";

@@ -111,6 +111,7 @@ namespace arcfilter
         e.push_back ({{"scan", x.scan}, {"pattern", x.geometry.pattern}, {"azimuth_resolution_deg", x.azimuth_resolution_deg},
                       {"ring_spacing_deg", x.ring_spacing_deg}, {"rings", x.rings}, {"tilt_deg", x.geometry.tilt_deg}});
       g["returns"] = s.returns;
+      g["range_p99_m"] = s.range_p99_m;
       if (s.measured)
       {
         g["pattern"] = s.pattern;

@@ -50,6 +50,8 @@ namespace arcfilter
     /// percentile of the sampled returns' gaps to their nearest ring), deg, one entry per 0.5 deg
     /// of elevation that holds 8 samples or more, ascending.
     std::vector<std::pair<double, double> > ring_gaps_deg;
+    /// How far the returns reach: the 99th percentile of their ranges, m (any pattern).
+    double range_p99_m = 0.0;
     double along_ring_share = 0.0;                  ///< share of sampled returns with a neighbour along their ring
     /// Spread of the chords to those neighbours along the spin axis, relative to across it: near 0
     /// for rings, which lie in planes across the axis.
