@@ -46,9 +46,9 @@ namespace arcfilter
     double azimuth_step_deg = 0.0;                  ///< dA
     double ring_spacing_deg = 0.0;                  ///< dE, the median
     double ring_spacing_p10_deg = 0.0, ring_spacing_p90_deg = 0.0;  ///< its spread (uneven ring tables)
-    /// The ring gap by elevation, for uneven ring tables: (elevation about the spin axis, the 90th
-    /// percentile of the sampled returns' gaps to their nearest ring), deg, one entry per 0.5 deg
-    /// of elevation that holds 8 samples or more, ascending.
+    /// The ring gap by elevation, for uneven ring tables: (elevation about the spin axis, the
+    /// median of the sampled returns' gaps to their nearest ring), deg, one entry per 0.5 deg of
+    /// elevation that holds 8 samples or more, ascending.
     std::vector<std::pair<double, double> > ring_gaps_deg;
     /// How far the returns reach: the 99th percentile of their ranges, m (any pattern).
     double range_p99_m = 0.0;
