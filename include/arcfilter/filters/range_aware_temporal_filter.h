@@ -236,8 +236,6 @@ namespace arcfilter
       std::uint8_t inScanSupport (const ScanView &v, pcl::index_t index) const;
       /** R8: a neighbour in the adjacent rings of the same azimuth column. */
       bool acrossRings (const ScanView &v, pcl::index_t index) const;
-      /** R8's dE at an elevation about the spin axis (rad), from Sensor::ring_gaps. */
-      double ringGap (double elevation) const;
       /** R9: a neighbour along the ring within G azimuth steps of the ray. */
       bool acrossGap (const ScanView &v, pcl::index_t index) const;
       ratf::FreeSpaceVeto::Geometry freeSpaceGeometry () const;
@@ -280,6 +278,10 @@ namespace arcfilter
       Prepared own_;  // when no prepared scan was given (keeps its allocations)
       std::shared_ptr<const Prepared> prepared_;
       std::vector<Eigen::Vector3f> local_;  // the scan in its sensor frame, for R4's range image
+      // R8's window by elevation (from Sensor::ring_gaps): per entry its gate (times rho) and the
+      // sine of its elevation window, and the sines of the elevations between entries.
+      std::vector<std::pair<double, double> > ring_windows_;
+      std::vector<double> ring_bounds_;
   };
 }
 

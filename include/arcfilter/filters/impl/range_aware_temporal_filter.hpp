@@ -173,11 +173,12 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pc
   const Eigen::Vector3d u = (sv.to_sensor * (pw - sv.origin)).template cast<double> ();
   const double hu = std::hypot (u.x (), u.y ()), nu = u.norm ();
   double ring_gate = sv.ring_gate, sin_el = sv.sin_el;
-  if (!sensor_.ring_gaps.empty ())
+  if (!ring_windows_.empty ())
   {
-    const double de = std::max (sensor_.elevation_step, ringGap (std::atan2 (u.z (), hu)));
-    ring_gate = kappa_ * de;
-    sin_el = std::sin (std::min (M_PI / 2, 1.5 * de));
+    // The entry nearest the return's elevation, found by its sine (no arcus function per return).
+    const auto k = std::upper_bound (ring_bounds_.begin (), ring_bounds_.end (), u.z () / nu) - ring_bounds_.begin ();
+    ring_gate = ring_windows_[k].first;
+    sin_el = ring_windows_[k].second;
   }
   const double G = std::max (r_min_, ring_gate * rho);
   int found = 0;
@@ -193,18 +194,6 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pc
     return found >= k_;
   });
   return found >= k_;
-}
-
-template <typename PointT> double
-arcfilter::RangeAwareTemporalFilter<PointT>::ringGap (double elevation) const
-{
-  const auto &t = sensor_.ring_gaps;
-  auto it = std::lower_bound (t.begin (), t.end (), elevation, [] (const std::pair<double, double> &e, double el) { return e.first < el; });
-  if (it == t.end ())
-    return t.back ().second;
-  if (it != t.begin () && elevation - std::prev (it)->first < it->first - elevation)
-    --it;
-  return it->second;
 }
 
 template <typename PointT> bool
@@ -280,6 +269,18 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   sv.ring_gate = kappa_ * sensor_.elevation_step;
   sv.sin_el = std::sin (std::min (M_PI / 2, 1.5 * sensor_.elevation_step));
   sv.sin_az = std::sin (std::min (M_PI / 2, kappa_ * sensor_.azimuth_step));
+  // R8's window by elevation: for each entry of the ring-gap table, its gate and its window, the
+  // larger of the ring spacing and the entry's gap; an entry holds the elevations nearer to it
+  // than to its neighbours, bounded at the sines of the midpoints.
+  ring_windows_.clear ();
+  ring_bounds_.clear ();
+  for (std::size_t k = 0; k < sensor_.ring_gaps.size (); ++k)
+  {
+    const double de = std::max (sensor_.elevation_step, sensor_.ring_gaps[k].second);
+    ring_windows_.emplace_back (kappa_ * de, std::sin (std::min (M_PI / 2, 1.5 * de)));
+    if (k > 0)
+      ring_bounds_.push_back (std::sin (0.5 * (sensor_.ring_gaps[k - 1].first + sensor_.ring_gaps[k].first)));
+  }
   // R9's widest angle from the ray.
   sv.max_phi = std::min (M_PI / 2, gap_steps_ * sensor_.azimuth_step);
   sv.cos_max_phi = std::cos (sv.max_phi);
