@@ -165,7 +165,6 @@ namespace arcfilter
     return useSensorGeometry (inSensorFrame (world), f, measured);
   }
 
-
   namespace
   {
     // How often the sampling is looked at again: every kEvery scans, and sooner when a scan's
@@ -210,7 +209,6 @@ namespace arcfilter
       return file.filename ().string () + ": the sensor's sampling changed (" + describe (now) + ", was " + describe (was) +
              "): filtering goes on with " + use;
     }
-
   }
 
   SamplingWatch::SamplingWatch (const FilterConfig &user, const SensorGeometry &first, std::size_t scan, std::size_t returns)

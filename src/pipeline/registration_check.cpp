@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <Eigen/Eigenvalues>
+#include <pcl/common/centroid.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/registration/gicp.h>
 
@@ -101,16 +102,10 @@ namespace arcfilter
         const int found = tree.nearestKSearch (aligned[i], k, index, sq);
         if (found < 3)
           break;
-        Eigen::Vector3d mean = Eigen::Vector3d::Zero ();
-        for (int j = 0; j < found; ++j)
-          mean += (*target)[index[j]].getVector3fMap ().cast<double> ();
-        mean /= found;
-        Eigen::Matrix3d cov = Eigen::Matrix3d::Zero ();
-        for (int j = 0; j < found; ++j)
-        {
-          const Eigen::Vector3d d = (*target)[index[j]].getVector3fMap ().cast<double> () - mean;
-          cov += d * d.transpose ();
-        }
+        Eigen::Vector4d centroid;
+        Eigen::Matrix3d cov;
+        pcl::compute3DCentroid (*target, index, centroid);
+        pcl::computeCovarianceMatrix (*target, index, centroid, cov);
         const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig (cov);
         if (!(eig.eigenvalues () (1) * 16.0 >= eig.eigenvalues () (2)))
           continue;

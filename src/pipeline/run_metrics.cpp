@@ -73,12 +73,7 @@ namespace arcfilter
       f["spin_axis"] = {c.spin_axis[0], c.spin_axis[1], c.spin_axis[2]};
       f["rings"] = c.rings;
       if (!c.ring_gaps_deg.empty ())
-      {
-        auto &t = f["ring_gaps_deg"];
-        t = nlohmann::ordered_json::array ();
-        for (const auto &e : c.ring_gaps_deg)
-          t.push_back ({e.first, e.second});
-      }
+        f["ring_gaps_deg"] = c.ring_gaps_deg;  // [[elevation, gap], ...]
       f["voxel"] = c.ratf_voxel;
       f["temporal_memory"] = !c.independent_scans && c.buffer_scans > 1;  // else each scan on its own
       f["rules"] = {{"R1_support", c.ratf_support},          {"R2_persistence", c.ratf_persistence},
@@ -126,10 +121,7 @@ namespace arcfilter
         g["azimuth_step_deg"] = s.azimuth_step_deg;
         g["ring_spacing_deg"] = s.ring_spacing_deg;
         g["ring_spacing_p10_p90_deg"] = {s.ring_spacing_p10_deg, s.ring_spacing_p90_deg};
-        auto &t = g["ring_gaps_deg"];
-        t = nlohmann::ordered_json::array ();
-        for (const auto &e : s.ring_gaps_deg)
-          t.push_back ({e.first, e.second});
+        g["ring_gaps_deg"] = s.ring_gaps_deg;
         g["along_ring_share"] = s.along_ring_share;
         g["chord_flatness"] = s.chord_flatness;
       }
