@@ -134,6 +134,15 @@ TEST (SensorGeometry, SpinningSensorsGiveTheirStepsAndSpinAxis)
     cloud.push_back (q);
   }
   expectRings (measureSensorGeometry (cloud), 0.2, 2.0, Eigen::Vector3d::UnitZ (), "dropouts and second returns");
+  // Steps the simulated sensors do not have: a coarse azimuth step wider than the ring spacing with
+  // nearly half the returns dropped at random (a game-engine lidar's default: 32 lasers over 40
+  // deg, 175 firings a turn), a 90 deg field of 128 lasers, and 32 lasers 1 deg apart.
+  expectRings (measureSensorGeometry (spinningScan (evenRings (32, -30, 40.0 / 31), 360.0 / 175, I, 8, 0.45)), 360.0 / 175,
+               40.0 / 31, Eigen::Vector3d::UnitZ (), "azimuth step wider than the ring spacing, 45 % dropped");
+  expectRings (measureSensorGeometry (spinningScan (evenRings (128, -45, 90.0 / 127), 360.0 / 2048, I, 9)), 360.0 / 2048,
+               90.0 / 127, Eigen::Vector3d::UnitZ (), "128 lasers over 90 deg");
+  expectRings (measureSensorGeometry (spinningScan (evenRings (32, -16, 1.0), 0.18, I, 10)), 0.18, 1.0, Eigen::Vector3d::UnitZ (),
+               "32 lasers 1 deg apart");
 }
 
 TEST (SensorGeometry, AnUnevenRingTableGivesItsGapAtEachElevation)
