@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -259,6 +260,57 @@ TEST (RangeAwareTemporalFilter, R6KeepsAReturnOnTheStructuresShapeNotBesideIt)
       EXPECT_EQ (f.getLastReasons ()[2], Filter::Adjacent);
     }
   }
+}
+
+TEST (RangeAwareTemporalFilter, R6ExtendsAConfirmedWireAlongItsLineToTheNextRingCrossing)
+{
+  // A wire along y 31 m from the sensor, confirmed in voxel (30, 0, 3) over scans 0-5 (five returns
+  // 0.2 m apart), and a patch confirmed in voxel (30, 10, 3) (4 x 4 returns in the plane x = 30.5).
+  // Then one lone return per filter, in a scan of its own. At 31 m the next ring crossing of a wire
+  // at 30 deg to the scan lines is 2 rho dE = 2.2 m on, and R6 extends a line up to 2 kappa rho dE
+  // = 6.5 m (dE 2 deg), within half R(rho) = 0.16 m across:
+  //   A on the wire's line 3.1 m past its last return (beyond the 1 m that R6 reaches): kept;
+  //   B 0.1 m beside the line there: kept;   C 0.3 m beside it (an arc by the conductor): removed;
+  //   D on the line 7.1 m past its end: removed;
+  //   E in the patch's plane 3.1 m past its edge (a plane is not a line): removed.
+  // R6 off, or a sensor without rings (no ring crossings to bridge), keeps none of them.
+  Cloud structure;
+  for (int i = 0; i < 5; ++i)
+    structure.push_back (pcl::PointXYZ (30.5f, 0.1f + 0.2f * i, 3.5f));
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j)
+      structure.push_back (pcl::PointXYZ (30.5f, 10.1f + 0.2f * i, 3.1f + 0.2f * j));
+  const pcl::PointXYZ probes[] = {{30.5f, 4.0f, 3.5f}, {30.5f, 4.0f, 3.6f}, {30.5f, 4.0f, 3.8f}, {30.5f, 8.0f, 3.5f}, {30.5f, 13.8f, 3.5f}};
+  const bool kept_by_line[] = {true, true, false, false, false};
+  for (int k = 0; k < 5; ++k)
+    for (int variant = 0; variant < 3; ++variant)  // as is, R6 off, no rings
+    {
+      SCOPED_TRACE (std::string (1, char ('A' + k)) + " variant " + std::to_string (variant));
+      Filter f;
+      f.setMapSupport (variant != 1);
+      if (variant == 2)
+      {
+        auto sensor = f.getSensor ();
+        sensor.rings = false;
+        f.setSensor (sensor);
+      }
+      for (int s = 0; s <= 5; ++s)
+        ASSERT_EQ (step (f, structure).size (), structure.size ()) << "scan " << s;
+      ASSERT_EQ (f.confirmedVoxels (), 2u);
+      Cloud lone;
+      lone.push_back (probes[k]);
+      const auto kept = step (f, lone);
+      if (kept_by_line[k] && variant == 0)
+      {
+        EXPECT_EQ (kept, (pcl::Indices{0}));
+        EXPECT_EQ (f.getLastReasons ()[0], Filter::Adjacent);
+      }
+      else
+      {
+        EXPECT_TRUE (kept.empty ());
+        EXPECT_EQ (f.getLastReasons ()[0], Filter::Unsupported);
+      }
+    }
 }
 
 TEST (RangeAwareTemporalFilter, R3ForgetsAfterTauForget)

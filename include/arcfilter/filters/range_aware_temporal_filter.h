@@ -39,7 +39,9 @@ namespace arcfilter
     *     born at the conductor the drone inspects.
     *  R6 map support (setMapSupport, setMapSupportShape): a lone return within one voxel size of
     *     a confirmed voxel's returns, and on their shape (within C sigma + R(rho) across the two
-    *     thinnest principal axes), extends known structure.
+    *     thinnest principal axes), extends known structure. With rings and the shape test, a
+    *     voxel whose returns lie on a line (a wire) is extended along it up to 2 kappa rho dE,
+    *     within C sigma + R(rho) / 2 across: the wire's next crossing by the rings.
     *  R7 weak returns (setWeakReturns): a return weaker than I_weak(rho) needs K_w(rho) neighbours
     *     within R(rho), or one that is not weak: a partial footprint on an edge is weak and has a
     *     full-strength surface beside it.

@@ -42,20 +42,44 @@ namespace arcfilter
       }
     }
 
+    namespace
+    {
+      // The principal axes of a voxel's returns, eigenvalues ascending.
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>
+      principalAxes (const VoxelMap::Voxel &v)
+      {
+        Eigen::Matrix3f c;
+        c << v.m2[0], v.m2[1], v.m2[2], v.m2[1], v.m2[3], v.m2[4], v.m2[2], v.m2[4], v.m2[5];
+        return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> (c / static_cast<float> (v.n));
+      }
+
+      // Within sigmas standard deviations + tol of the mean along the two thinnest axes.
+      bool
+      acrossWithin (const Eigen::Vector3f &p, const VoxelMap::Voxel &v, const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> &es,
+                    double sigmas, double tol)
+      {
+        const Eigen::Vector3f d = es.eigenvectors ().transpose () * (p - Eigen::Vector3f (v.mean[0], v.mean[1], v.mean[2]));
+        for (int a = 0; a < 2; ++a)
+          if (std::abs (d[a]) > sigmas * std::sqrt (std::max (0.f, es.eigenvalues ()[a])) + tol)
+            return false;
+        return true;
+      }
+    }
+
     bool
     VoxelMap::onShape (const Eigen::Vector3f &p, const Voxel &v, double sigmas, double tol)
     {
+      return v.n < 4 || acrossWithin (p, v, principalAxes (v), sigmas, tol);
+    }
+
+    bool
+    VoxelMap::onLine (const Eigen::Vector3f &p, const Voxel &v, double sigmas, double tol)
+    {
       if (v.n < 4)
-        return true;
-      const float s = 1.f / static_cast<float> (v.n);
-      Eigen::Matrix3f c;
-      c << v.m2[0], v.m2[1], v.m2[2], v.m2[1], v.m2[3], v.m2[4], v.m2[2], v.m2[4], v.m2[5];
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> es (c * s);
-      const Eigen::Vector3f d = es.eigenvectors ().transpose () * (p - Eigen::Vector3f (v.mean[0], v.mean[1], v.mean[2]));
-      for (int a = 0; a < 2; ++a)  // eigenvalues ascending
-        if (std::abs (d[a]) > sigmas * std::sqrt (std::max (0.f, es.eigenvalues ()[a])) + tol)
-          return false;
-      return true;
+        return false;
+      const auto es = principalAxes (v);
+      const double across = std::sqrt (std::max (0.f, es.eigenvalues ()[1])), along = std::sqrt (std::max (0.f, es.eigenvalues ()[2]));
+      return sigmas * across <= tol && along > tol && acrossWithin (p, v, es, sigmas, tol);
     }
 
     std::size_t

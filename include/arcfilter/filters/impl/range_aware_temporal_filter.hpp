@@ -361,6 +361,19 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       // R10 last: it searches the lone returns of P scans.
       if (reason == Unsupported && track_support_ && tracks_.onTrack (pw, tol, P, scan_, track_reach_))
         reason = AlongTrack;
+      // R6 along a wire, last: it searches the most voxels. A wire crosses the rings one return at a
+      // time, the next crossing rho dE / sin(a) along it for a wire at angle a to the scan lines,
+      // farther than the voxel R6 looks at once the wire is seen at range. A confirmed voxel whose
+      // returns lie on a line is extended along it up to 2 kappa rho dE (a >= 30 deg), within half
+      // R(rho) across: the return lies on the wire itself, off the line by the beam's own step.
+      if (reason == Unsupported && map_support_ && map_shape_ && sensor_.rings)
+      {
+        const double D = std::max (voxel_, 2.0 * kappa_ * rho * sensor_.elevation_step), across = std::max (r_min_, 0.5 * tol);
+        if (map_.anyNear (pw, voxel_, D * D, [&] (const ratf::VoxelMap::Voxel &v) {
+              return v.confirmed && ratf::VoxelMap::boxDistance2 (pw, v) <= D * D && ratf::VoxelMap::onLine (pw, v, shape_sigmas_, across);
+            }, static_cast<std::int64_t> (std::ceil (D / voxel_))))
+          reason = Adjacent;
+      }
       if (reason == Unsupported && support == 2)
         reason = Weak;  // diagnostics: R1 alone would have kept it
     }

@@ -85,19 +85,19 @@ namespace arcfilter
         /** \brief The voxel of \a key, inserted fresh if absent. */
         Voxel &at (std::uint64_t key);
 
-        /** \brief Whether one of the 27 voxels around \a p whose cell lies within sqrt(\a d2) of
-          * \a p exists and satisfies \a pred. */
+        /** \brief Whether one of the voxels within \a cells cells of \a p's (27 for 1) whose cell
+          * lies within sqrt(\a d2) of \a p exists and satisfies \a pred. */
         template <typename Pred> bool
-        anyNear (const Eigen::Vector3f &p, double size, double d2, Pred pred)
+        anyNear (const Eigen::Vector3f &p, double size, double d2, Pred pred, std::int64_t cells = 1)
         {
           const auto vi = cellOf (p, size);
           auto gap = [&] (float v, std::int64_t i) {
             const double lo = static_cast<double> (i) * size;
             return axisGap (v, lo, lo + size);
           };
-          for (std::int64_t dx = -1; dx <= 1; ++dx)
-            for (std::int64_t dy = -1; dy <= 1; ++dy)
-              for (std::int64_t dz = -1; dz <= 1; ++dz)
+          for (std::int64_t dx = -cells; dx <= cells; ++dx)
+            for (std::int64_t dy = -cells; dy <= cells; ++dy)
+              for (std::int64_t dz = -cells; dz <= cells; ++dz)
               {
                 const double gx = gap (p.x (), vi[0] + dx), gy = gap (p.y (), vi[1] + dy), gz = gap (p.z (), vi[2] + dz);
                 if (gx * gx + gy * gy + gz * gz > d2)
@@ -127,6 +127,10 @@ namespace arcfilter
           * free: a wire or an edge goes on past what was seen. True for voxels of fewer than four
           * returns, which are coplanar whatever they hit. */
         static bool onShape (const Eigen::Vector3f &p, const Voxel &v, double sigmas, double tol);
+        /** \brief R6 along a wire: \a v's returns lie on a line (four or more, \a sigmas standard
+          * deviations across it within \a tol, spread along it farther than \a tol) and \a p lies
+          * on that line within \a sigmas standard deviations + \a tol. */
+        static bool onLine (const Eigen::Vector3f &p, const Voxel &v, double sigmas, double tol);
 
         /** \brief Record a return at \a c seen in \a scan. A voxel not seen for more than \a forget
           * scans (and not confirmed) starts afresh, its box and moments with it. */
