@@ -61,6 +61,10 @@ if(TARGET arcfilter_ros AND TARGET pcd_filter)
                                ARCFILTER_LAUNCH="${PROJECT_SOURCE_DIR}/examples/arcfilter.launch"
                                ARCFILTER_ROS_PACKAGE_PATH="${CMAKE_BINARY_DIR}/ros")
     add_dependencies(test_ros_bag arcfilter_node)
+    if(TARGET pcd_simulate)
+      target_compile_definitions(test_ros_bag PRIVATE PCD_SIMULATE_EXE="$<TARGET_FILE:pcd_simulate>")
+      add_dependencies(test_ros_bag pcd_simulate)
+    endif()
   endif()
 endif()
 

@@ -3,6 +3,8 @@
 #include <arcfilter/io/pcd_sequence_writer.h>
 #include <arcfilter/ros/ros_bag_source.h>
 
+#include <pcl/io/pcd_io.h>
+
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/PointCloud2.h>
@@ -156,6 +158,50 @@ namespace
       bag.write ("/velodyne_points", ros::Time (t + 0.03), c);  // recorded a little after its stamp
       if (second_topic)
         bag.write ("/other_points", ros::Time (t + 0.03), c);
+    }
+  }
+
+  /** A bag of the PCD scans \a files (points in the sensor frame, the pose in VIEWPOINT) as a
+    * driver records them: each on /velodyne_points in frame "sensor", 0.1 s apart, with the pose
+    * on /tf (world -> sensor) at its stamp. */
+  void
+  writeBagOfScans (const fs::path &file, const std::vector<fs::path> &files)
+  {
+    rosbag::Bag bag (file.string (), rosbag::bagmode::Write);
+    for (std::size_t s = 0; s < files.size (); ++s)
+    {
+      pcl::PCLPointCloud2 pcd;
+      Eigen::Vector4f origin;
+      Eigen::Quaternionf q;
+      ASSERT_EQ (pcl::io::loadPCDFile (files[s].string (), pcd, origin, q), 0) << files[s];
+      const double t = kT0 + 0.1 * static_cast<double> (s);
+      Eigen::Isometry3d pose = Eigen::Isometry3d::Identity ();
+      pose.translation () = origin.head<3> ().cast<double> ();
+      pose.linear () = q.cast<double> ().toRotationMatrix ();
+      tf2_msgs::TFMessage m;
+      m.transforms.push_back (transform ("world", "sensor", t, pose));
+      bag.write ("/tf", ros::Time (t), m);
+      sensor_msgs::PointCloud2 c;
+      c.header.frame_id = "sensor";
+      c.header.stamp = ros::Time (t);
+      c.header.seq = static_cast<std::uint32_t> (s);
+      for (const auto &f : pcd.fields)
+      {
+        sensor_msgs::PointField pf;  // PCL's datatype codes are ROS's
+        pf.name = f.name;
+        pf.offset = f.offset;
+        pf.datatype = f.datatype;
+        pf.count = f.count;
+        c.fields.push_back (pf);
+      }
+      c.height = pcd.height;
+      c.width = pcd.width;
+      c.point_step = pcd.point_step;
+      c.row_step = pcd.row_step;
+      c.is_bigendian = pcd.is_bigendian;
+      c.is_dense = pcd.is_dense;
+      c.data = pcd.data;
+      bag.write ("/velodyne_points", ros::Time (t + 0.03), c);
     }
   }
 
@@ -674,5 +720,49 @@ TEST (RosNode, ATfTreeThatGrowsAboveTheChosenRootStopsTheNode)
   r = fx.runExe (ROS_NODE_PLAY, play + " _world_frame:=world _tf_timeout:=0.3 _queue_size:=100");
   ASSERT_EQ (r.rc, 0) << r.err;
   EXPECT_NE (r.err.find ("8 clouds filtered, 4 dropped (4 without a transform)"), std::string::npos) << r.err;  // 0-3: no sample before them
+}
+#endif
+
+#if defined(ARCFILTER_NODE_EXE) && defined(PCD_SIMULATE_EXE)
+TEST (RosNode, ASamplingThatChangesDuringARunIsMeasuredAgain)
+{
+  // A bag of 60 scans of the simulated VLP-16 (0.2 deg), then 10 of the HDL-64E (0.17 deg, 4.4
+  // times the returns). The node measures the sampling again at the first HDL-64E cloud, says so in
+  // one line, and publishes what pcd_filter keeps of the same bag, which measures it there too.
+  Fixture fx;
+  std::vector<fs::path> files;
+  for (const std::string sensor : {"vlp16", "hdl64"})
+  {
+    const fs::path d = fx.dir / sensor;
+    const auto r = fx.runExe (PCD_SIMULATE_EXE, "--sensor " + sensor + " --scans " + (sensor == "vlp16" ? "60" : "10") + " -q -o " +
+                                                    d.string ());
+    ASSERT_EQ (r.rc, 0) << r.err;
+    std::vector<fs::path> in;
+    for (const auto &e : fs::directory_iterator (d))
+      if (e.path ().extension () == ".pcd")
+        in.push_back (e.path ());
+    std::sort (in.begin (), in.end ());
+    files.insert (files.end (), in.begin (), in.end ());
+  }
+  ASSERT_EQ (files.size (), 70u);
+  const fs::path flight = fx.dir / "flight.bag", ref = fx.dir / "ref.bag", live = fx.dir / "live.bag";
+  writeBagOfScans (flight, files);
+  const std::string changed = "the sensor's sampling changed (rings, azimuth step 0.17 deg, was rings, azimuth step 0.2 deg)";
+  auto r = fx.run (flight.string () + " --output-bag " + ref.string ());
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_NE (r.err.find ("000060.pcd: " + changed), std::string::npos) << r.err;
+  r = fx.runExe (ROS_NODE_PLAY, std::string (ARCFILTER_NODE_EXE) + " " + flight.string () + " /velodyne_points " + live.string () +
+                                    " _tf_timeout:=5 _queue_size:=100");
+  ASSERT_EQ (r.rc, 0) << r.err;
+  EXPECT_NE (r.err.find (changed), std::string::npos) << r.err;
+  EXPECT_NE (r.err.find ("70 clouds filtered, 0 dropped"), std::string::npos) << r.err;
+  const auto want = clouds (ref, "/velodyne_points"), got = clouds (live, "/filtered");
+  ASSERT_EQ (want.size (), 70u);
+  ASSERT_EQ (got.size (), 70u);
+  for (std::size_t i = 0; i < want.size (); ++i)
+  {
+    EXPECT_EQ (got[i]->width, want[i]->width) << i;
+    EXPECT_TRUE (got[i]->data == want[i]->data) << i;
+  }
 }
 #endif
