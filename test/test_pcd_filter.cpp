@@ -1036,11 +1036,7 @@ TEST (PcdFilter, ConstantPosesOnAMovingSensorTurnTheMemoryOffAndAStillSensorKeep
   const fs::path in = fx.dir / "in";
   auto r = fx.runExe (PCD_SIMULATE_EXE, "--scans 30 -q -o " + in.string ());
   ASSERT_EQ (r.rc, 0) << r.err;
-  std::vector<fs::path> scans;
-  for (const auto &e : fs::directory_iterator (in))
-    if (e.path ().extension () == ".pcd")
-      scans.push_back (e.path ());
-  std::sort (scans.begin (), scans.end ());
+  const std::vector<fs::path> scans = arcfilter_test::pcdFiles (in);
   ASSERT_EQ (scans.size (), 30u);
   // The first scan whose true pose differs from the pad's (the simulator's VIEWPOINTs are the truth).
   std::size_t moves = 0;
@@ -1154,11 +1150,7 @@ TEST (PcdFilter, TheSensorsGeometryIsMeasuredWhenNotGiven)
               " --metrics " + (fx.dir / "given.json").string ());
   ASSERT_EQ (r.rc, 0) << r.err;
   EXPECT_FALSE (loadJson (fx.dir / "given.json").contains ("sensor_geometry"));  // nothing to measure
-  std::vector<fs::path> scans;
-  for (const auto &e : fs::directory_iterator (in))
-    if (e.path ().extension () == ".pcd")
-      scans.push_back (e.path ());
-  std::sort (scans.begin (), scans.end ());
+  const std::vector<fs::path> scans = arcfilter_test::pcdFiles (in);
   for (const auto &f : scans)
     EXPECT_EQ (slurp (fx.dir / "auto" / f.filename ()), slurp (fx.dir / "given" / f.filename ())) << f;
 
@@ -1218,12 +1210,7 @@ TEST (PcdFilter, ASamplingThatChangesDuringARunIsMeasuredAgain)
   std::vector<fs::path> files;
   for (const fs::path &d : {a, b})
   {
-    std::vector<fs::path> in;
-    for (const auto &e : fs::directory_iterator (d))
-      if (e.path ().extension () == ".pcd")
-        in.push_back (e.path ());
-    std::sort (in.begin (), in.end ());
-    for (const auto &f : in)
+    for (const auto &f : arcfilter_test::pcdFiles (d))
     {
       const fs::path named = d / (d.filename ().string () + "_" + f.filename ().string ());  // one output name each
       fs::rename (f, named);

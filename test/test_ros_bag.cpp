@@ -19,6 +19,7 @@
 #include <random>
 
 #include "cli_utils.h"
+#include "test_utils.h"
 
 namespace fs = std::filesystem;
 using arcfilter_test::Fixture;
@@ -737,11 +738,7 @@ TEST (RosNode, ASamplingThatChangesDuringARunIsMeasuredAgain)
     const auto r = fx.runExe (PCD_SIMULATE_EXE, "--sensor " + sensor + " --scans " + (sensor == "vlp16" ? "60" : "10") + " -q -o " +
                                                     d.string ());
     ASSERT_EQ (r.rc, 0) << r.err;
-    std::vector<fs::path> in;
-    for (const auto &e : fs::directory_iterator (d))
-      if (e.path ().extension () == ".pcd")
-        in.push_back (e.path ());
-    std::sort (in.begin (), in.end ());
+    const auto in = arcfilter_test::pcdFiles (d);
     files.insert (files.end (), in.begin (), in.end ());
   }
   ASSERT_EQ (files.size (), 70u);

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <filesystem>
 #include <random>
@@ -18,12 +19,11 @@ namespace arcfilter_test
     return std::filesystem::path (ARCFILTER_SHARED_DATA_DIR) / rel;
   }
 
-  /** Sorted .pcd files of a ../shared/data folder; empty when the folder is absent. */
+  /** Sorted .pcd files of \a dir; empty when the folder is absent. */
   inline std::vector<std::filesystem::path>
-  sharedFrames (const std::string &folder)
+  pcdFiles (const std::filesystem::path &dir)
   {
     std::vector<std::filesystem::path> files;
-    const auto dir = sharedData (folder);
     std::error_code ec;
     if (!std::filesystem::is_directory (dir, ec))
       return files;
@@ -32,6 +32,13 @@ namespace arcfilter_test
         files.push_back (e.path ());
     std::sort (files.begin (), files.end ());
     return files;
+  }
+
+  /** Sorted .pcd files of a ../shared/data folder; empty when the folder is absent. */
+  inline std::vector<std::filesystem::path>
+  sharedFrames (const std::string &folder)
+  {
+    return pcdFiles (sharedData (folder));
   }
 
   template <typename PointT> typename pcl::PointCloud<PointT>::Ptr

@@ -50,7 +50,7 @@ namespace arcfilter
       {
         Eigen::Matrix3f c;
         c << v.m2[0], v.m2[1], v.m2[2], v.m2[1], v.m2[3], v.m2[4], v.m2[2], v.m2[4], v.m2[5];
-        return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> (c / static_cast<float> (v.n));
+        return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> (c * (1.f / static_cast<float> (v.n)));
       }
 
       // Within sigmas standard deviations + tol of the mean along the two thinnest axes.
