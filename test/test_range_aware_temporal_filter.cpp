@@ -807,6 +807,52 @@ TEST (RangeAwareTemporalFilter, R9WithoutRingsTakesSupportFromBehindOnlyFromASur
   EXPECT_EQ (step (g, c), (pcl::Indices{0, 1, 2, 3}));
 }
 
+TEST (RangeAwareTemporalFilter, R9WithoutRingsTakesNoSupportFromAWireForAPointOffIt)
+{
+  // A pattern without rings, 0.6 deg between neighbouring returns (G = 8: a cone of 4.8 deg), and a
+  // wire along y at x = 20 m, z = 3 m, confirmed in voxel (20, 0, 3) over scans 0-5 (five returns
+  // 0.2 m apart). In scan 6, beside the wire's returns:
+  //   P a particle below and behind it, (21.5, 0.5, 2): 1.80 m from the nearest wire return, whose
+  //     ray is 3.2 deg from its own (kappa rho phi = 3.6 m at 21.6 m) and 1.4 m nearer the sensor:
+  //     R9's bound holds, but a wire is not a surface reaching the particle: removed;
+  //   A a return on the wire's line 1.6 m past its last return, (20, 2.5, 3): kept by R9.
+  // R(rho) = 0.68 m and R6's 1 m keep neither. A plane in the wire's place (a 4 x 4 patch in
+  // z = 3) is a surface and still supports P; so does the wire while its voxel is unconfirmed, and
+  // along a ring, where the cone holds only the ring's own returns.
+  Cloud wire, patch;
+  for (int i = 0; i < 5; ++i)
+    wire.push_back (pcl::PointXYZ (20.f, 0.1f + 0.2f * i, 3.f));
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j)
+      patch.push_back (pcl::PointXYZ (19.6f + 0.2f * i, 0.1f + 0.2f * j, 3.f));
+  const pcl::PointXYZ particle (21.5f, 0.5f, 2.f), along (20.f, 2.5f, 3.f);
+  Filter::Sensor ringless;
+  ringless.azimuth_step = 0.6 * M_PI / 180.0;
+  ringless.rings = false;
+  // Feeds `structure` for `scans` scans, then the structure with the two probes; gives the probes'
+  // reasons.
+  auto run = [&] (const Cloud &structure, int scans, bool rings) {
+    Filter f;
+    Filter::Sensor sensor = ringless;
+    sensor.rings = rings;
+    f.setSensor (sensor);
+    for (int s = 0; s < scans; ++s)
+      step (f, structure);
+    Cloud c = structure;
+    c.push_back (particle);
+    c.push_back (along);
+    step (f, c);
+    const auto &r = f.getLastReasons ();
+    return std::make_pair (r[structure.size ()], r[structure.size () + 1]);
+  };
+  const auto wired = run (wire, 6, false);
+  EXPECT_EQ (wired.first, Filter::Unsupported);
+  EXPECT_EQ (wired.second, Filter::AcrossGap);
+  EXPECT_EQ (run (patch, 6, false).first, Filter::AcrossGap);
+  EXPECT_EQ (run (wire, 0, false).first, Filter::AcrossGap);
+  EXPECT_EQ (run (wire, 6, true).first, Filter::AcrossGap);
+}
+
 TEST (RangeAwareTemporalFilter, R10KeepsAReturnThatContinuesATrackOfLoneReturns)
 {
   // Four lone returns per scan, 10-25 m away, far apart from each other, seen in scans 0, 1, 2:

@@ -230,6 +230,7 @@ namespace arcfilter
         Eigen::Matrix3f to_sensor;
         const VoxelGridIndex *grid;
         const std::vector<std::uint32_t> *pos;
+        const std::vector<std::uint64_t> *keys;  // each point's voxel
         bool weak;  // R7 acts (on, with a valid intensity field)
         double ring_gate, sin_el, sin_az;  // R8's gate (times rho) and window
         double max_phi, cos_max_phi;       // R9's widest angle from the ray

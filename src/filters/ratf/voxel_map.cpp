@@ -1,6 +1,7 @@
 #include <arcfilter/filters/ratf/voxel_map.h>
 
 #include <algorithm>
+#include <optional>
 
 #include <Eigen/Eigenvalues>
 
@@ -53,6 +54,20 @@ namespace arcfilter
         return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> (c * (1.f / static_cast<float> (v.n)));
       }
 
+      // The principal axes of a voxel whose returns lie on a line: four or more, within tol across
+      // it and beyond tol along it, each by sigmas standard deviations.
+      std::optional<Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>>
+      lineAxes (const VoxelMap::Voxel &v, double sigmas, double tol)
+      {
+        if (v.n < 4)
+          return std::nullopt;
+        auto es = principalAxes (v);
+        const double across = std::sqrt (std::max (0.f, es.eigenvalues ()[1])), along = std::sqrt (std::max (0.f, es.eigenvalues ()[2]));
+        if (!(sigmas * across <= tol && sigmas * along > tol))
+          return std::nullopt;
+        return es;
+      }
+
       // Within sigmas standard deviations + tol of the mean along the two thinnest axes.
       bool
       acrossWithin (const Eigen::Vector3f &p, const VoxelMap::Voxel &v, const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> &es,
@@ -75,11 +90,15 @@ namespace arcfilter
     bool
     VoxelMap::onLine (const Eigen::Vector3f &p, const Voxel &v, double sigmas, double tol)
     {
-      if (v.n < 4)
-        return false;
-      const auto es = principalAxes (v);
-      const double across = std::sqrt (std::max (0.f, es.eigenvalues ()[1])), along = std::sqrt (std::max (0.f, es.eigenvalues ()[2]));
-      return sigmas * across <= tol && along > tol && acrossWithin (p, v, es, sigmas, tol);
+      const auto es = lineAxes (v, sigmas, tol);
+      return es && acrossWithin (p, v, *es, sigmas, tol);
+    }
+
+    bool
+    VoxelMap::offLine (const Eigen::Vector3f &p, const Voxel &v, double sigmas, double tol)
+    {
+      const auto es = lineAxes (v, sigmas, tol);
+      return es && !acrossWithin (p, v, *es, sigmas, tol);
     }
 
     std::size_t

@@ -203,6 +203,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
   const double rho = (pw - sv.origin).norm ();
   const double reach = std::max (r_min_, kappa_ * rho * sv.max_phi);
   const Eigen::Vector3d u = ((pw - sv.origin).template cast<double> ()) / rho;
+  const double across = std::max (r_min_, 0.5 * supportRadius (rho));
   int found = 0;
   sv.grid->forEachNear ((*sv.pos)[index], reach * reach, [&] (std::uint32_t j) {
     const std::uint32_t id = sv.grid->ids ()[j];
@@ -220,7 +221,18 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
     // end behind it. A return behind the point supports it only as a surface that faces the sensor
     // within 45 deg (deeper by at most the rho phi across); one in front passes R1's bound.
     const bool facing = sensor_.rings || v.norm () - rho <= rho * phi;
-    found += facing && static_cast<double> ((qw - pw).squaredNorm ()) <= lim * lim;
+    if (!(facing && static_cast<double> ((qw - pw).squaredNorm ()) <= lim * lim))
+      return false;
+    // Nor is a wire a surface between the two: a return of a confirmed voxel whose returns lie on
+    // a line supports only a point on that line, within the tube of R6 along a wire. Below a
+    // conductor seen from above, the conductor's returns are what the disc reaches.
+    if (!sensor_.rings)
+    {
+      const ratf::VoxelMap::Voxel *const w = map_.find ((*sv.keys)[id]);
+      if (w && w->confirmed && ratf::VoxelMap::offLine (pw, *w, shape_sigmas_, across))
+        return false;
+    }
+    ++found;
     return found >= k_;
   });
   return found >= k_;
@@ -263,6 +275,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
                    .toRotationMatrix () * input_->sensor_orientation_.conjugate ().toRotationMatrix ();
   sv.grid = &pre->grid;
   sv.pos = &pre->pos;
+  sv.keys = &pre->keys;
   sv.weak = weak_on_ && intensity_valid_ && pcl::traits::has_intensity_v<PointT>;
   // R8's gate (times rho) and window, |d elevation| <= 1.5 dE and |d azimuth| <= kappa dA, tested
   // as sines of the angle differences (no arcus function per candidate; both are below 90 deg).

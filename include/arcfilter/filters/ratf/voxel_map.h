@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -62,12 +63,17 @@ namespace arcfilter
         __attribute__ ((always_inline)) Voxel *
         find (std::uint64_t key)
         {
+          return const_cast<Voxel *> (std::as_const (*this).find (key));
+        }
+        __attribute__ ((always_inline)) const Voxel *
+        find (std::uint64_t key) const
+        {
           if (slots_.empty ())
             return nullptr;
           const std::size_t mask = slots_.size () - 1;
           for (std::size_t i = hash (key) & mask;; i = (i + 1) & mask)
           {
-            Slot &s = slots_[i];
+            const Slot &s = slots_[i];
             if (s.key == key)
               return &s.v;
             if (s.key == kNone)
@@ -131,6 +137,9 @@ namespace arcfilter
           * deviations across it within \a tol, spread along it farther than \a tol) and \a p lies
           * on that line within \a sigmas standard deviations + \a tol. */
         static bool onLine (const Eigen::Vector3f &p, const Voxel &v, double sigmas, double tol);
+        /** \brief R9 without rings: \a v's returns lie on a line, as onLine() asks, and \a p does
+          * not lie on it. */
+        static bool offLine (const Eigen::Vector3f &p, const Voxel &v, double sigmas, double tol);
 
         /** \brief Record a return at \a c seen in \a scan. A voxel not seen for more than \a forget
           * scans (and not confirmed) starts afresh, its box and moments with it. */
