@@ -143,6 +143,12 @@ TEST (SensorGeometry, SpinningSensorsGiveTheirStepsAndSpinAxis)
                90.0 / 127, Eigen::Vector3d::UnitZ (), "128 lasers over 90 deg");
   expectRings (measureSensorGeometry (spinningScan (evenRings (32, -16, 1.0), 0.18, I, 10)), 0.18, 1.0, Eigen::Vector3d::UnitZ (),
                "32 lasers 1 deg apart");
+  // Wide fields: 128 lasers over 105.2 deg (a Hesai QT128's), and 32 over -55..+15 deg (a
+  // RoboSense Helios-32's).
+  expectRings (measureSensorGeometry (spinningScan (evenRings (128, -52.6, 105.2 / 127), 0.4, I, 11)), 0.4, 105.2 / 127,
+               Eigen::Vector3d::UnitZ (), "128 lasers over 105.2 deg");
+  expectRings (measureSensorGeometry (spinningScan (evenRings (32, -55, 70.0 / 31), 0.2, I, 12)), 0.2, 70.0 / 31,
+               Eigen::Vector3d::UnitZ (), "32 lasers over -55..+15 deg");
 }
 
 TEST (SensorGeometry, AnUnevenRingTableGivesItsGapAtEachElevation)

@@ -97,9 +97,12 @@ namespace arcfilter
     g.pattern = "no rings";
     moment /= static_cast<double> (g.returns);
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es (moment);
-    // A sweep's directions: thin along the axis, spread in the plane across it (a full turn gives
-    // 1/2 cos^2 e each way, a half turn still more than the band's sin^2 e).
-    if (!(es.eigenvalues ()[0] < 0.5 * es.eigenvalues ()[1]))
+    // A sweep's directions: thin along the axis, spread in the plane across it. A full turn of rings
+    // spread evenly over +-E deg gives m = 1/2 - sin(2E) / 4E along the axis and (1 - m) / 2 each way
+    // across: 0.62 of it for the widest spinning sensors (+-52.6 deg), 0.8 at +-59 deg. A cone of
+    // directions (a rosette looking forward) has its two least moments alike. The ring tests below
+    // decide the rest.
+    if (!(es.eigenvalues ()[0] < 0.8 * es.eigenvalues ()[1]))
     {
       g.why = "the returns do not sweep a band about an axis";
       return g;
