@@ -149,6 +149,12 @@ TEST (SensorGeometry, SpinningSensorsGiveTheirStepsAndSpinAxis)
                Eigen::Vector3d::UnitZ (), "128 lasers over 105.2 deg");
   expectRings (measureSensorGeometry (spinningScan (evenRings (32, -55, 70.0 / 31), 0.2, I, 12)), 0.2, 70.0 / 31,
                Eigen::Vector3d::UnitZ (), "32 lasers over -55..+15 deg");
+  // A dome: 32 rings from the plane across the axis up to 87 deg (a RoboSense Bpearl's hemisphere),
+  // upright and on its side.
+  expectRings (measureSensorGeometry (spinningScan (evenRings (32, 0, 87.0 / 31), 0.4, I, 13)), 0.4, 87.0 / 31,
+               Eigen::Vector3d::UnitZ (), "a dome");
+  expectRings (measureSensorGeometry (spinningScan (evenRings (32, 0, 87.0 / 31), 0.4, side, 14)), 0.4, 87.0 / 31, side.col (2),
+               "a dome on its side");
 }
 
 TEST (SensorGeometry, AnUnevenRingTableGivesItsGapAtEachElevation)

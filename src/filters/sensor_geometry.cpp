@@ -99,15 +99,21 @@ namespace arcfilter
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es (moment);
     // A sweep's directions: thin along the axis, spread in the plane across it. A full turn of rings
     // spread evenly over +-E deg gives m = 1/2 - sin(2E) / 4E along the axis and (1 - m) / 2 each way
-    // across: 0.62 of it for the widest spinning sensors (+-52.6 deg), 0.8 at +-59 deg. A cone of
-    // directions (a rosette looking forward) has its two least moments alike. The ring tests below
-    // decide the rest.
-    if (!(es.eigenvalues ()[0] < 0.8 * es.eigenvalues ()[1]))
+    // across: 0.62 of it for the widest spinning sensors (+-52.6 deg), 0.8 at +-59 deg. A dome of
+    // rings (0-90 deg above the plane across its axis) is spread most along its axis and alike
+    // across it, each way half of it (0.39 from 10 deg up): that axis seeds the search instead. A
+    // rosette looking forward is a narrower cap (0.07 for a 35 deg cone) and is not searched.
+    Eigen::Vector3d a;
+    const auto &m = es.eigenvalues ();
+    if (m[0] < 0.8 * m[1])
+      a = es.eigenvectors ().col (0).normalized ();
+    else if (m[1] < 0.8 * m[2] && m[1] >= 0.4 * m[2])
+      a = es.eigenvectors ().col (2).normalized ();
+    else
     {
       g.why = "the returns do not sweep a band about an axis";
       return g;
     }
-    Eigen::Vector3d a = es.eigenvectors ().col (0).normalized ();
     Eigen::Vector3d e1, e2;
     auto setFrame = [&] () {
       if (a.z () < 0.0)
