@@ -102,7 +102,7 @@ namespace arcfilter
     // across: 0.62 of it for the widest spinning sensors (+-52.6 deg), 0.8 at +-59 deg. A dome of
     // rings (0-90 deg above the plane across its axis) is spread most along its axis and alike
     // across it, each way half of it (0.39 from 10 deg up): that axis seeds the search instead. A
-    // rosette looking forward is a narrower cap (0.07 for a 35 deg cone) and is not searched.
+    // rosette looking forward is a narrower cap (0.1 for an even 35 deg cone) and is not searched.
     Eigen::Vector3d a;
     const auto &m = es.eigenvalues ();
     if (m[0] < 0.8 * m[1])
