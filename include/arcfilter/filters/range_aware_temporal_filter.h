@@ -244,6 +244,9 @@ namespace arcfilter
       ratf::FreeSpaceVeto::Geometry freeSpaceGeometry () const;
       /** Fetch the voxel of the point a few places after todo[j] into the cache. */
       void prefetchVoxelAhead (const pcl::Indices &todo, const std::vector<std::uint64_t> &keys, std::size_t j) const;
+      /** How far off a wire's line a return of the wire may lie at range rho (R6 along a wire, R9's
+          wire test): half R(rho), the beam's own lateral step, and at least R_min. */
+      double wireTube (double rho) const { return std::max (r_min_, 0.5 * supportRadius (rho)); }
       double supportCell () const
       {
         const double ring_cell = ring_support_ && sensor_.rings ? kappa_ * sensor_.elevation_step * reach_ : 0.0;

@@ -203,7 +203,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
   const double rho = (pw - sv.origin).norm ();
   const double reach = std::max (r_min_, kappa_ * rho * sv.max_phi);
   const Eigen::Vector3d u = ((pw - sv.origin).template cast<double> ()) / rho;
-  const double across = std::max (r_min_, 0.5 * supportRadius (rho));
+  const double across = wireTube (rho);
   int found = 0;
   sv.grid->forEachNear ((*sv.pos)[index], reach * reach, [&] (std::uint32_t j) {
     const std::uint32_t id = sv.grid->ids ()[j];
@@ -381,7 +381,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       // R(rho) across: the return lies on the wire itself, off the line by the beam's own step.
       if (reason == Unsupported && map_support_ && map_shape_ && sensor_.rings)
       {
-        const double D = std::max (voxel_, 2.0 * kappa_ * rho * sensor_.elevation_step), across = std::max (r_min_, 0.5 * tol);
+        const double D = std::max (voxel_, 2.0 * kappa_ * rho * sensor_.elevation_step), across = wireTube (rho);
         if (map_.anyNear (pw, voxel_, D * D, [&] (const ratf::VoxelMap::Voxel &v) {
               return v.confirmed && ratf::VoxelMap::boxDistance2 (pw, v) <= D * D && ratf::VoxelMap::onLine (pw, v, shape_sigmas_, across);
             }, static_cast<std::int64_t> (std::ceil (D / voxel_))))

@@ -133,9 +133,9 @@ namespace arcfilter
           * free: a wire or an edge goes on past what was seen. True for voxels of fewer than four
           * returns, which are coplanar whatever they hit. */
         static bool onShape (const Eigen::Vector3f &p, const Voxel &v, double sigmas, double tol);
-        /** \brief R6 along a wire: \a v's returns lie on a line (four or more, \a sigmas standard
-          * deviations across it within \a tol, spread along it farther than \a tol) and \a p lies
-          * on that line within \a sigmas standard deviations + \a tol. */
+        /** \brief R6 along a wire: \a v's returns lie on a line (four or more, within \a tol across
+          * it and beyond \a tol along it, each by \a sigmas standard deviations) and \a p lies on
+          * that line within \a sigmas standard deviations + \a tol. */
         static bool onLine (const Eigen::Vector3f &p, const Voxel &v, double sigmas, double tol);
         /** \brief R9 without rings: \a v's returns lie on a line, as onLine() asks, and \a p does
           * not lie on it. */
