@@ -753,26 +753,92 @@ TEST (RangeAwareTemporalFilter, R9BridgesADropoutOnTheSameSurfaceOnly)
   // 2, 3: 2.0 deg apart (10 steps > G), 0.70 m: removed.
   c.push_back (spherical<pcl::PointXYZ> (20.0, 60.0, 0.0));
   c.push_back (spherical<pcl::PointXYZ> (20.0, 62.0, 0.0));
-  // 4, 5: 1.0 deg apart but 1.5 m deeper (1.54 m > kappa rho phi = 1.05 m): a particle in front
-  // of a surface, removed.
+  // 4: a particle in front of a surface 1.5 m deeper, whose returns 5, 6 lie 1.0 deg to either
+  // side (1.54 m > kappa rho phi = 1.05 m, within the reach kappa rho G dA = 1.68 m): removed. The
+  // surface's returns, 10 steps apart, have the particle nearer beside them, as an edge-on surface
+  // would give, and are kept.
   c.push_back (spherical<pcl::PointXYZ> (20.0, 110.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (21.5, 109.0, 0.0));
   c.push_back (spherical<pcl::PointXYZ> (21.5, 111.0, 0.0));
   Filter f;
   EXPECT_TRUE (f.getGapSupport ());
-  EXPECT_EQ (step (f, c), (pcl::Indices{0, 1}));
-  EXPECT_EQ (f.getLastReasons ()[0], Filter::AcrossGap);
-  EXPECT_EQ (f.getLastReasons ()[1], Filter::AcrossGap);
-  for (int i = 2; i < 6; ++i)
+  EXPECT_EQ (step (f, c), (pcl::Indices{0, 1, 5, 6}));
+  for (int i : {0, 1, 5, 6})
+    EXPECT_EQ (f.getLastReasons ()[i], Filter::AcrossGap) << i;
+  for (int i = 2; i < 5; ++i)
     EXPECT_EQ (f.getLastReasons ()[i], Filter::Unsupported) << i;
   Filter g;
   g.setGapSupport (false);
   EXPECT_TRUE (step (g, c).empty ());
   Filter h;
   h.setGapSupport (true, 12.0);  // a longer dropout bridged: pair 2, 3 too
-  EXPECT_EQ (step (h, c), (pcl::Indices{0, 1, 2, 3}));
+  EXPECT_EQ (step (h, c), (pcl::Indices{0, 1, 2, 3, 5, 6}));
   Filter s;
   s.setSupport (false);  // R9 is part of in-scan support
   EXPECT_TRUE (step (s, c).empty ());
+}
+
+TEST (RangeAwareTemporalFilter, R9KeepsASurfaceSeenEdgeOnAlongItsRing)
+{
+  // A VLP-16 (dA 0.2 deg, dE 2 deg, G = 8 steps: a cone of 1.6 deg, and a reach kappa rho G dA of
+  // 1.68 m at 20 m). Each pair lies far from the others; R(20 m) = 0.21 m supports none of them.
+  Cloud c;
+  // 0, 1: a wall seen edge-on along one ring, 1 deg apart (beyond R8's column of kappa dA =
+  // 0.6 deg) and 1.5 m deeper (incidence 77 deg): 1.54 m apart, beyond kappa rho phi = 1.05 m,
+  // within the reach. Both kept: the surface ends at each of them.
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 10.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (21.5, 11.0, 0.0));
+  // 2, 3, 4: a surface through the middle return, 1.4 m nearer and deeper 1 deg to either side
+  // (1.44 m apart): nearer on one side, deeper on the other. All kept.
+  c.push_back (spherical<pcl::PointXYZ> (18.6, 59.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 60.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (21.4, 61.0, 0.0));
+  // 5, 6: 1.2 m deeper but 1.8 deg apart, outside the cone: removed.
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 110.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (21.2, 111.8, 0.0));
+  Filter f;
+  EXPECT_EQ (step (f, c), (pcl::Indices{0, 1, 2, 3, 4}));
+  EXPECT_EQ (f.getLastReasons ()[0], Filter::AcrossGap);
+  EXPECT_EQ (f.getLastReasons ()[1], Filter::AcrossGap);
+  EXPECT_EQ (f.getLastReasons ()[3], Filter::AcrossGap);
+  // Across rings only within R8's window, 1.5 dE: with rings 0.4 deg apart (window 0.6 deg), a
+  // return 1.6 m deeper one ring up is a surface edge-on (1.61 m away: beyond R8's kappa rho dE,
+  // 0.42 m); three rings up (1.2 deg, 1.66 m away) it is not, though it lies in the cone and
+  // within the reach.
+  Cloud d;
+  d.push_back (spherical<pcl::PointXYZ> (20.0, 10.0, 0.0));
+  d.push_back (spherical<pcl::PointXYZ> (21.6, 10.2, 0.4));
+  d.push_back (spherical<pcl::PointXYZ> (20.0, 60.0, 0.0));
+  d.push_back (spherical<pcl::PointXYZ> (21.6, 60.2, 1.2));
+  Filter::Sensor dense;
+  dense.elevation_step = 0.4 * kDeg;
+  Filter g;
+  g.setSensor (dense);
+  EXPECT_EQ (step (g, d), (pcl::Indices{0, 1}));
+  // A wire is not a surface: a particle behind a wire confirmed over 6 scans (voxel (20, 0, 3))
+  // is removed; beside a plane in the wire's
+  // place, or while the wire's voxel is unconfirmed, it is kept as an edge-on surface.
+  Cloud wire, patch;
+  for (int i = 0; i < 5; ++i)
+    wire.push_back (pcl::PointXYZ (20.f, 0.1f + 0.2f * i, 3.f));
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j)
+      patch.push_back (pcl::PointXYZ (19.6f + 0.2f * i, 0.1f + 0.2f * j, 3.f));
+  // 22 m out, 1.76 m deeper than the wire's returns, 0.7-1.3 deg beside the two nearest in angle
+  // (1.78 and 1.83 m away: beyond kappa rho phi, 0.82 and 1.48 m; within the reach, 1.84 m).
+  const auto particle = spherical<pcl::PointXYZ> (22.0, 3.3, 8.5);
+  auto probe = [&] (const Cloud &structure, int scans) {
+    Filter w;
+    for (int s = 0; s < scans; ++s)
+      step (w, structure);
+    Cloud e = structure;
+    e.push_back (particle);
+    step (w, e);
+    return w.getLastReasons ()[structure.size ()];
+  };
+  EXPECT_EQ (probe (wire, 6), Filter::Unsupported);
+  EXPECT_TRUE (Filter::keeps (probe (patch, 6)));
+  EXPECT_EQ (probe (wire, 0), Filter::AcrossGap);
 }
 
 TEST (RangeAwareTemporalFilter, R9WithoutRingsTakesSupportFromBehindOnlyFromASurfaceFacingTheSensor)

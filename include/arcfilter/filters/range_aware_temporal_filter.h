@@ -239,6 +239,13 @@ namespace arcfilter
       std::uint8_t inScanSupport (const ScanView &v, pcl::index_t index) const;
       /** R8: a neighbour in the adjacent rings of the same azimuth column. */
       bool acrossRings (const ScanView &v, pcl::index_t index) const;
+      /** R8's window at the elevation of \a u (spin frame): its gate (times rho) and the sine of
+          its half-height. */
+      std::pair<double, double> ringWindow (const ScanView &sv, const Eigen::Vector3d &u) const;
+      /** Whether \a v lies within the elevation window \a sin_el of \a u (spin frame; h the
+          horizontal norms, nu the norm of u). */
+      static bool inRingWindow (const Eigen::Vector3d &u, double hu, double nu, const Eigen::Vector3d &v, double hv,
+                                double sin_el);
       /** R9: a neighbour along the ring within G azimuth steps of the ray. */
       bool acrossGap (const ScanView &v, pcl::index_t index) const;
       ratf::FreeSpaceVeto::Geometry freeSpaceGeometry () const;

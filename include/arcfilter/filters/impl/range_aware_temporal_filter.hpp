@@ -164,6 +164,24 @@ arcfilter::RangeAwareTemporalFilter<PointT>::inScanSupport (const ScanView &sv, 
   return done () ? 1 : (found >= k_ ? 2 : 0);
 }
 
+template <typename PointT> std::pair<double, double>
+arcfilter::RangeAwareTemporalFilter<PointT>::ringWindow (const ScanView &sv, const Eigen::Vector3d &u) const
+{
+  if (ring_windows_.empty ())
+    return {sv.ring_gate, sv.sin_el};
+  // The entry nearest the return's elevation, found by its sine (no arcus function per return).
+  const auto k = std::upper_bound (ring_bounds_.begin (), ring_bounds_.end (), u.z () / u.norm ()) - ring_bounds_.begin ();
+  return ring_windows_[k];
+}
+
+template <typename PointT> bool
+arcfilter::RangeAwareTemporalFilter<PointT>::inRingWindow (const Eigen::Vector3d &u, double hu, double nu,
+                                                           const Eigen::Vector3d &v, double hv, double sin_el)
+{
+  // sin(el_v - el_u) |u| |v| = z_v h_u - h_v z_u, cos: h_u h_v + z_u z_v.
+  return hu * hv + u.z () * v.z () > 0.0 && std::fabs (v.z () * hu - hv * u.z ()) <= sin_el * nu * v.norm ();
+}
+
 template <typename PointT> bool
 arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pcl::index_t index) const
 {
@@ -172,22 +190,13 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pc
   const double rho = (pw - sv.origin).norm ();
   const Eigen::Vector3d u = (sv.to_sensor * (pw - sv.origin)).template cast<double> ();
   const double hu = std::hypot (u.x (), u.y ()), nu = u.norm ();
-  double ring_gate = sv.ring_gate, sin_el = sv.sin_el;
-  if (!ring_windows_.empty ())
-  {
-    // The entry nearest the return's elevation, found by its sine (no arcus function per return).
-    const auto k = std::upper_bound (ring_bounds_.begin (), ring_bounds_.end (), u.z () / nu) - ring_bounds_.begin ();
-    ring_gate = ring_windows_[k].first;
-    sin_el = ring_windows_[k].second;
-  }
+  const auto [ring_gate, sin_el] = ringWindow (sv, u);
   const double G = std::max (r_min_, ring_gate * rho);
   int found = 0;
   sv.grid->forEachNear ((*sv.pos)[index], G * G, [&] (std::uint32_t j) {
     const Eigen::Vector3d v = (sv.to_sensor * ((*input_)[sv.grid->ids ()[j]].getVector3fMap () - sv.origin)).template cast<double> ();
-    const double hv = std::hypot (v.x (), v.y ()), nv = v.norm ();
-    // sin(el_v - el_u) |u| |v| = z_v h_u - h_v z_u, cos: h_u h_v + z_u z_v; sin(az_v - az_u) h_u h_v
-    // = cross_z, cos: the horizontal dot product.
-    const bool in_ring = hu * hv + u.z () * v.z () > 0.0 && std::fabs (v.z () * hu - hv * u.z ()) <= sin_el * nu * nv;
+    const double hv = std::hypot (v.x (), v.y ());
+    const bool in_ring = inRingWindow (u, hu, nu, v, hv, sin_el);
     const double cross = u.x () * v.y () - u.y () * v.x (), dot = u.x () * v.x () + u.y () * v.y ();
     const bool in_column = dot > 0.0 && std::fabs (cross) <= sv.sin_az * hu * hv;
     found += in_ring && in_column;
@@ -204,7 +213,23 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
   const double reach = std::max (r_min_, kappa_ * rho * sv.max_phi);
   const Eigen::Vector3d u = ((pw - sv.origin).template cast<double> ()) / rho;
   const double across = wireTube (rho);
-  int found = 0;
+  // With rings: the return in the spin frame and R8's window at its elevation, for neighbours
+  // seen edge-on (below).
+  Eigen::Vector3d us = Eigen::Vector3d::Zero ();
+  double hu = 0.0, sin_el = 0.0;
+  if (sensor_.rings)
+  {
+    us = (sv.to_sensor * (pw - sv.origin)).template cast<double> ();
+    hu = std::hypot (us.x (), us.y ());
+    sin_el = ringWindow (sv, us).second;
+  }
+  int found = 0, edge_on = 0;
+  bool side_deeper[2] = {false, false}, nearer = false;
+  // A return in a confirmed voxel whose returns lie on a line supports only a point on that line.
+  auto offWire = [&] (std::uint32_t id) {
+    const ratf::VoxelMap::Voxel *const w = map_.find ((*sv.keys)[id]);
+    return w && w->confirmed && ratf::VoxelMap::offLine (pw, *w, shape_sigmas_, across);
+  };
   sv.grid->forEachNear ((*sv.pos)[index], reach * reach, [&] (std::uint32_t j) {
     const std::uint32_t id = sv.grid->ids ()[j];
     if (static_cast<pcl::index_t> (id) == index)
@@ -222,20 +247,35 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
     // within 45 deg (deeper by at most the rho phi across); one in front passes R1's bound.
     const bool facing = sensor_.rings || v.norm () - rho <= rho * phi;
     if (!(facing && static_cast<double> ((qw - pw).squaredNorm ()) <= lim * lim))
+    {
+      // Along its own and the adjacent rings (R8's window), a return of a surface seen edge-on
+      // has its neighbours spread in depth by rho dA tan(incidence) a step, beyond R1's bound
+      // past 70.5 deg (11 rho dA at 85 deg): ground and walls far out, the side of a car, an edge
+      // and the mixed pixel beside it. The search's reach, kappa rho G dA, bounds them.
+      if (sensor_.rings)
+      {
+        const Eigen::Vector3d vs = (sv.to_sensor * (qw - sv.origin)).template cast<double> ();
+        if (inRingWindow (us, hu, rho, vs, std::hypot (vs.x (), vs.y ()), sin_el) && !offWire (id))
+        {
+          ++edge_on;
+          const bool deeper = v.norm () > rho;
+          nearer = nearer || !deeper;
+          side_deeper[us.x () * vs.y () - us.y () * vs.x () > 0.0 ? 1 : 0] |= deeper;
+        }
+      }
       return false;
+    }
     // Nor is a wire a surface between the two: a return of a confirmed voxel whose returns lie on
     // a line supports only a point on that line, within the tube of R6 along a wire. Below a
     // conductor seen from above, the conductor's returns are what the disc reaches.
-    if (!sensor_.rings)
-    {
-      const ratf::VoxelMap::Voxel *const w = map_.find ((*sv.keys)[id]);
-      if (w && w->confirmed && ratf::VoxelMap::offLine (pw, *w, shape_sigmas_, across))
-        return false;
-    }
+    if (!sensor_.rings && offWire (id))
+      return false;
     ++found;
     return found >= k_;
   });
-  return found >= k_;
+  // A particle in front of a surface has the surface deeper on both sides of it along the ring;
+  // a surface seen edge-on passes through the return (nearer on one side), or ends at it.
+  return found >= k_ || (edge_on >= k_ && (nearer || !(side_deeper[0] && side_deeper[1])));
 }
 
 template <typename PointT> void
