@@ -873,7 +873,7 @@ TEST (RangeAwareTemporalFilter, R9WithoutRingsTakesSupportFromBehindOnlyFromASur
   EXPECT_EQ (step (g, c), (pcl::Indices{0, 1, 2, 3}));
 }
 
-TEST (RangeAwareTemporalFilter, R9WithoutRingsTakesNoSupportFromAWireForAPointOffIt)
+TEST (RangeAwareTemporalFilter, R9TakesNoSupportFromAWireForAPointOffIt)
 {
   // A pattern without rings, 0.6 deg between neighbouring returns (G = 8: a cone of 4.8 deg), and a
   // wire along y at x = 20 m, z = 3 m, confirmed in voxel (20, 0, 3) over scans 0-5 (five returns
@@ -883,8 +883,8 @@ TEST (RangeAwareTemporalFilter, R9WithoutRingsTakesNoSupportFromAWireForAPointOf
   //     R9's bound holds, but a wire is not a surface reaching the particle: removed;
   //   A a return on the wire's line 1.6 m past its last return, (20, 2.5, 3): kept by R9.
   // R(rho) = 0.68 m and R6's 1 m keep neither. A plane in the wire's place (a 4 x 4 patch in
-  // z = 3) is a surface and still supports P; so does the wire while its voxel is unconfirmed, and
-  // along a ring, where the cone holds only the ring's own returns.
+  // z = 3) is a surface and still supports P; so does the wire while its voxel is unconfirmed. With
+  // rings (2 deg apart, the same 0.6 deg along them) the wire supports P no more.
   Cloud wire, patch;
   for (int i = 0; i < 5; ++i)
     wire.push_back (pcl::PointXYZ (20.f, 0.1f + 0.2f * i, 3.f));
@@ -916,7 +916,8 @@ TEST (RangeAwareTemporalFilter, R9WithoutRingsTakesNoSupportFromAWireForAPointOf
   EXPECT_EQ (wired.second, Filter::AcrossGap);
   EXPECT_EQ (run (patch, 6, false).first, Filter::AcrossGap);
   EXPECT_EQ (run (wire, 0, false).first, Filter::AcrossGap);
-  EXPECT_EQ (run (wire, 6, true).first, Filter::AcrossGap);
+  EXPECT_EQ (run (wire, 6, true).first, Filter::Unsupported);
+  EXPECT_EQ (run (wire, 0, true).first, Filter::AcrossGap);
 }
 
 TEST (RangeAwareTemporalFilter, R10KeepsAReturnThatContinuesATrackOfLoneReturns)

@@ -246,30 +246,32 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
     // end behind it. A return behind the point supports it only as a surface that faces the sensor
     // within 45 deg (deeper by at most the rho phi across); one in front passes R1's bound.
     const bool facing = sensor_.rings || v.norm () - rho <= rho * phi;
-    if (!(facing && static_cast<double> ((qw - pw).squaredNorm ()) <= lim * lim))
+    const bool bridged = facing && static_cast<double> ((qw - pw).squaredNorm ()) <= lim * lim;
+    // Along its own and the adjacent rings (R8's window), a return of a surface seen edge-on has
+    // its neighbours spread in depth by rho dA tan(incidence) a step, beyond R1's bound past
+    // 70.5 deg (11 rho dA at 85 deg): ground and walls far out, the side of a car, an edge and the
+    // mixed pixel beside it. The search's reach, kappa rho G dA, bounds them.
+    Eigen::Vector3d vs = Eigen::Vector3d::Zero ();
+    bool edge = false;
+    if (!bridged && sensor_.rings)
     {
-      // Along its own and the adjacent rings (R8's window), a return of a surface seen edge-on
-      // has its neighbours spread in depth by rho dA tan(incidence) a step, beyond R1's bound
-      // past 70.5 deg (11 rho dA at 85 deg): ground and walls far out, the side of a car, an edge
-      // and the mixed pixel beside it. The search's reach, kappa rho G dA, bounds them.
-      if (sensor_.rings)
-      {
-        const Eigen::Vector3d vs = (sv.to_sensor * (qw - sv.origin)).template cast<double> ();
-        if (inRingWindow (us, hu, rho, vs, std::hypot (vs.x (), vs.y ()), sin_el) && !offWire (id))
-        {
-          ++edge_on;
-          const bool deeper = v.norm () > rho;
-          nearer = nearer || !deeper;
-          side_deeper[us.x () * vs.y () - us.y () * vs.x () > 0.0 ? 1 : 0] |= deeper;
-        }
-      }
-      return false;
+      vs = (sv.to_sensor * (qw - sv.origin)).template cast<double> ();
+      edge = inRingWindow (us, hu, rho, vs, std::hypot (vs.x (), vs.y ()), sin_el);
     }
     // Nor is a wire a surface between the two: a return of a confirmed voxel whose returns lie on
     // a line supports only a point on that line, within the tube of R6 along a wire. Below a
-    // conductor seen from above, the conductor's returns are what the disc reaches.
-    if (!sensor_.rings && offWire (id))
+    // conductor seen from above the conductor's returns are what the disc reaches; along a ring,
+    // the conductor's crossing of the ring beside a particle.
+    if (!(bridged || edge) || offWire (id))
       return false;
+    if (edge)
+    {
+      ++edge_on;
+      const bool deeper = v.norm () > rho;
+      nearer = nearer || !deeper;
+      side_deeper[us.x () * vs.y () - us.y () * vs.x () > 0.0 ? 1 : 0] |= deeper;
+      return false;
+    }
     ++found;
     return found >= k_;
   });
