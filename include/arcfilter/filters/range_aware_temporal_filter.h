@@ -246,7 +246,8 @@ namespace arcfilter
           horizontal norms, nu the norm of u). */
       static bool inRingWindow (const Eigen::Vector3d &u, double hu, double nu, const Eigen::Vector3d &v, double hv,
                                 double sin_el);
-      /** R9: a neighbour along the ring within G azimuth steps of the ray. */
+      /** R9: a neighbour within G azimuth steps of the ray, within R1's bound or, with rings, in R8's
+          window seen edge-on; none from a wire for a point off it. */
       bool acrossGap (const ScanView &v, pcl::index_t index) const;
       ratf::FreeSpaceVeto::Geometry freeSpaceGeometry () const;
       /** Fetch the voxel of the point a few places after todo[j] into the cache. */

@@ -137,7 +137,7 @@ namespace arcfilter
           * it and beyond \a tol along it, each by \a sigmas standard deviations) and \a p lies on
           * that line within \a sigmas standard deviations + \a tol. */
         static bool onLine (const Eigen::Vector3f &p, const Voxel &v, double sigmas, double tol);
-        /** \brief R9 without rings: \a v's returns lie on a line, as onLine() asks, and \a p does
+        /** \brief R9's wire test: \a v's returns lie on a line, as onLine() asks, and \a p does
           * not lie on it. */
         static bool offLine (const Eigen::Vector3f &p, const Voxel &v, double sigmas, double tol);
 
