@@ -157,6 +157,34 @@ TEST (SensorGeometry, SpinningSensorsGiveTheirStepsAndSpinAxis)
                "a dome on its side");
 }
 
+// An upright VLP-32C flown high: its lowest ring reaches the ground over half of its turn, the
+// rings below the horizon only over a tower on one side. The least moment of such returns is
+// 20-30 deg off the spin axis, too far for the rounds that set it right; the chords to the nearest
+// returns, which run along the rings, seed it instead.
+TEST (SensorGeometry, ASweepSeenOverPartOfItsTurnGivesItsRings)
+{
+  const std::vector<double> vlp32c = {-25, -15.639, -11.31, -8.843, -7.254, -6.148, -5.333, -4.667, -4, -3.667, -3.333,
+                                      -3, -2.667, -2.333, -2, -1.667, -1.333, -1, -0.667, -0.333, 0, 0.333, 0.667, 1,
+                                      1.333, 1.667, 2.333, 3.333, 4.667, 7, 10.333, 15};
+  for (const double low : {120.0, 180.0})
+    for (const double high : {20.0, 40.0})
+    {
+      SCOPED_TRACE ("lowest ring over " + std::to_string (low) + " deg, the others over " + std::to_string (high));
+      pcl::PointCloud<PointXYZIL> part;
+      for (const auto &p : spinningScan (vlp32c, 0.2, Eigen::Matrix3d::Identity (), 15))
+      {
+        const double az = std::atan2 (p.y, p.x) / kDeg, el = std::atan2 (p.z, std::hypot (p.x, p.y)) / kDeg;
+        if (az >= 0.0 && ((el < -20.0 && az <= low) || (el < 0.0 && az <= high)))
+          part.push_back (p);
+      }
+      const SensorGeometry g = measureSensorGeometry (part);
+      ASSERT_TRUE (g.measured) << g.why;
+      EXPECT_EQ (g.pattern, "rings") << g.why;
+      EXPECT_NEAR (g.azimuth_step_deg, 0.2, 0.002);
+      EXPECT_LT (std::acos (std::min (1.0, std::abs (g.spin_axis.z ()))) / kDeg, 0.1);
+    }
+}
+
 TEST (SensorGeometry, AnUnevenRingTableGivesItsGapAtEachElevation)
 {
   // Dense rings 0.5 deg apart at the horizon, 3 deg apart below them and 4 deg above (a VLP-32C's

@@ -80,7 +80,9 @@ namespace arcfilter
     pcl::Indices nn;
     std::vector<float> sq;
     // The spacing between neighbouring returns, whatever the pattern: the angle to each sample's
-    // nearest distinct direction (chord = angle at these sizes).
+    // nearest distinct direction (chord = angle at these sizes). The chords to them seed the spin
+    // axis when the band's axis does not (below).
+    Eigen::Matrix3d nearest_chords = Eigen::Matrix3d::Zero ();
     {
       std::vector<double> nearest;
       for (const std::size_t i : sample_ids)
@@ -89,6 +91,9 @@ namespace arcfilter
             if (static_cast<std::size_t> (nn[k]) != i && sq[k] >= 1e-12f)
             {
               nearest.push_back (std::sqrt (static_cast<double> (sq[k])));
+              const Eigen::Vector3d d = (Eigen::Vector3d ((*dirs)[nn[k]].x, (*dirs)[nn[k]].y, (*dirs)[nn[k]].z) -
+                                         Eigen::Vector3d ((*dirs)[i].x, (*dirs)[i].y, (*dirs)[i].z)).normalized ();
+              nearest_chords += d * d.transpose ();
               break;
             }
       g.spacing_deg = quantile (nearest, 0.5) / kDeg;
@@ -140,45 +145,67 @@ namespace arcfilter
     // the axis; the last, strict one (0.1) counts the returns that have such a neighbour: on a
     // pattern without rings a neighbour passes it by chance, at 1 - (1 - 2 atan(0.1) / pi)^6 =
     // 0.32 for six neighbours in random directions.
-    bool strict = false;
-    for (int round = 0; round < 6; ++round)
-    {
-      along_steps.clear ();
-      along = 0;
-      const double slope = strict ? 0.1 : 0.3;
-      Eigen::Matrix3d chords = Eigen::Matrix3d::Zero ();
-      for (const std::size_t i : sample_ids)
+    auto search = [&] {
+      bool strict = false;
+      for (int round = 0; round < 6; ++round)
       {
-        if (tree.nearestKSearch ((*dirs)[i], 7, nn, sq) < 2)
-          continue;
-        double az0, el0;
-        azEl ((*dirs)[i], az0, el0);
-        for (std::size_t k = 0; k < nn.size (); ++k)
+        along_steps.clear ();
+        along = 0;
+        const double slope = strict ? 0.1 : 0.3;
+        Eigen::Matrix3d chords = Eigen::Matrix3d::Zero ();
+        for (const std::size_t i : sample_ids)
         {
-          if (static_cast<std::size_t> (nn[k]) == i || sq[k] < 1e-12f)  // itself, or a second return
+          if (tree.nearestKSearch ((*dirs)[i], 7, nn, sq) < 2)
             continue;
-          double az, el;
-          azEl ((*dirs)[nn[k]], az, el);
-          const double daz = std::abs (wrapPi (az - az0)), del = std::abs (el - el0);
-          if (del < slope * daz * std::cos (el0))
+          double az0, el0;
+          azEl ((*dirs)[i], az0, el0);
+          for (std::size_t k = 0; k < nn.size (); ++k)
           {
-            ++along;
-            along_steps.push_back (daz);
-            const Eigen::Vector3d d = (Eigen::Vector3d ((*dirs)[nn[k]].x, (*dirs)[nn[k]].y, (*dirs)[nn[k]].z) -
-                                       Eigen::Vector3d ((*dirs)[i].x, (*dirs)[i].y, (*dirs)[i].z)).normalized ();
-            chords += d * d.transpose ();
-            break;
+            if (static_cast<std::size_t> (nn[k]) == i || sq[k] < 1e-12f)  // itself, or a second return
+              continue;
+            double az, el;
+            azEl ((*dirs)[nn[k]], az, el);
+            const double daz = std::abs (wrapPi (az - az0)), del = std::abs (el - el0);
+            if (del < slope * daz * std::cos (el0))
+            {
+              ++along;
+              along_steps.push_back (daz);
+              const Eigen::Vector3d d = (Eigen::Vector3d ((*dirs)[nn[k]].x, (*dirs)[nn[k]].y, (*dirs)[nn[k]].z) -
+                                         Eigen::Vector3d ((*dirs)[i].x, (*dirs)[i].y, (*dirs)[i].z)).normalized ();
+              chords += d * d.transpose ();
+              break;
+            }
           }
         }
+        if (along < n / 4 || strict)
+          break;
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> cs (chords);
+        flatness = cs.eigenvalues ()[0] / std::max (1e-12, cs.eigenvalues ()[1]);
+        const Eigen::Vector3d next = cs.eigenvectors ().col (0).normalized ();
+        strict = std::abs (next.dot (a)) > std::cos (0.01 * kDeg) || round == 4;
+        a = next;
+        setFrame ();
       }
-      if (along < n / 4 || strict)
-        break;
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> cs (chords);
-      flatness = cs.eigenvalues ()[0] / std::max (1e-12, cs.eigenvalues ()[1]);
-      const Eigen::Vector3d next = cs.eigenvectors ().col (0).normalized ();
-      strict = std::abs (next.dot (a)) > std::cos (0.01 * kDeg) || round == 4;
-      a = next;
-      setFrame ();
+    };
+    search ();
+    // A sweep that returns from part of its turn only (an upright sensor flown high, whose lower
+    // rings alone reach the ground, on one side) can seed the axis far enough off that few of the
+    // loose rounds' neighbours pass as "along". The chords to the nearest returns seed it again:
+    // where a step along the rings is shorter than the spacing across them, the nearest return is
+    // mostly the next one along the ring, and the chords lie across the axis. With a fraction f of
+    // them across the rings of a full turn, their least moment is 2f / (1 - f) of the next; a pattern
+    // without rings has its nearest returns every way (near 1), and is not searched again when
+    // that exceeds 0.5 (f = 1/5).
+    if (along < n / 4)
+    {
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> cs (nearest_chords);
+      if (cs.eigenvalues ()[0] < 0.5 * cs.eigenvalues ()[1])
+      {
+        a = cs.eigenvectors ().col (0).normalized ();
+        setFrame ();
+        flatness = 1.0;
+        search ();
+      }
     }
     g.spin_axis = a;
     g.tilt_deg = std::acos (std::clamp (a.z (), -1.0, 1.0)) / kDeg;

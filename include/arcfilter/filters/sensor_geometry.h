@@ -23,7 +23,9 @@ namespace arcfilter
     *   that differs from it in azimuth alone;
     * - spin axis: the direction least spread among the chords to those neighbours (a chord along a
     *   ring is perpendicular to the axis), seeded by the least eigenvector of the second moment of
-    *   the return directions (a sweep is a band about the axis);
+    *   the return directions (a sweep is a band about the axis), or, when few returns pass as
+    *   along from that seed (a sweep seen over part of its turn), by the least-spread direction of
+    *   the chords to the nearest returns;
     * - dA: the median azimuth step to the along-ring neighbour; a dropped return leaves the
     *   neighbour on the other side, so dropouts do not bias it;
     * - dE: the median elevation step from each sampled return to the nearest return above or below
