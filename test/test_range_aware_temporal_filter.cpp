@@ -844,33 +844,43 @@ TEST (RangeAwareTemporalFilter, R9KeepsASurfaceSeenEdgeOnAlongItsRing)
 TEST (RangeAwareTemporalFilter, R9WithoutRingsTakesSupportFromBehindOnlyFromASurfaceFacingTheSensor)
 {
   // A pattern without rings, 0.6 deg between neighbouring returns: G = 8 gives a cone of 4.8 deg.
-  // Two pairs, 4 deg apart in azimuth (rho phi = 1.40 m at 20 m), far from each other; R1's
-  // R(20 m) = 0.63 m supports none of them.
+  // Groups of returns 4 deg apart in azimuth (rho phi = 1.40 m at 20 m), far from each other; R1's
+  // R(20 m) = 0.63 m supports none of them, and a point needs a supporter no deeper than
+  // 20 m + R / 2 = 20.31 m.
   Cloud c;
   // 0, 1: a particle at 20 m and the surface behind it at 23.5 m: 3.81 m apart, within kappa rho
   // phi = 4.19 m, but 3.5 m deeper (2.5 rho phi): the particle is removed without rings; the
   // surface has the particle in front of it and is kept.
   c.push_back (spherical<pcl::PointXYZ> (20.0, 10.0, 0.0));
   c.push_back (spherical<pcl::PointXYZ> (23.5, 14.0, 0.0));
-  // 2, 3: a surface 1 m deeper over the same 4 deg (0.72 rho phi, facing the sensor within
-  // 45 deg): both kept.
+  // 2, 3, 4: a surface facing the sensor within 45 deg, 1 m deeper each 4 deg: 2 has 4 nearer on
+  // one side and 3 deeper on the other, and is kept, as is 3. Its nearest end, 4, has the surface
+  // only behind it, as a particle in front of it would: removed.
   c.push_back (spherical<pcl::PointXYZ> (20.0, 60.0, 0.0));
   c.push_back (spherical<pcl::PointXYZ> (21.0, 64.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (19.0, 56.0, 0.0));
+  // 5, 6, 7: a particle 1.2 m in front of a surface that faces the sensor, whose returns lie 4 deg
+  // to either side (1.84 m away, 1.2 m <= rho phi deeper): removed; the surface's returns, 8 deg
+  // apart, have only the particle in their cones, nearer: kept.
+  c.push_back (spherical<pcl::PointXYZ> (20.0, 110.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (21.2, 106.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (21.2, 114.0, 0.0));
   Filter::Sensor ringless;
   ringless.azimuth_step = 0.6 * M_PI / 180.0;
   ringless.rings = false;
   Filter f;
   f.setSensor (ringless);
-  EXPECT_EQ (step (f, c), (pcl::Indices{1, 2, 3}));
-  EXPECT_EQ (f.getLastReasons ()[0], Filter::Unsupported);
-  for (int i = 1; i < 4; ++i)
+  EXPECT_EQ (step (f, c), (pcl::Indices{1, 2, 3, 6, 7}));
+  for (int i : {0, 4, 5})
+    EXPECT_EQ (f.getLastReasons ()[i], Filter::Unsupported) << i;
+  for (int i : {1, 2, 3, 6, 7})
     EXPECT_EQ (f.getLastReasons ()[i], Filter::AcrossGap) << i;
   // Along a ring the cone holds a few returns of the ring, and R9 takes R1's bound either way.
   Filter::Sensor ring = ringless;
   ring.rings = true;
   Filter g;
   g.setSensor (ring);
-  EXPECT_EQ (step (g, c), (pcl::Indices{0, 1, 2, 3}));
+  EXPECT_EQ (step (g, c), (pcl::Indices{0, 1, 2, 3, 4, 5, 6, 7}));
 }
 
 TEST (RangeAwareTemporalFilter, R9TakesNoSupportFromAWireForAPointOffIt)

@@ -224,7 +224,13 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
     sin_el = ringWindow (sv, us).second;
   }
   int found = 0, edge_on = 0;
-  bool side_deeper[2] = {false, false}, nearer = false;
+  // Without rings, a particle floating in front of a surface has every return of its disc behind
+  // it: the rays beside it end on the surface. A surface through the point has returns of its own
+  // at the point's depth, or nearer on one side; one of them, within half R(rho) deeper, must be
+  // among the supporters. Along a ring the cone holds the ring's few returns, and the edge-on
+  // form's two sides tell a particle from a surface.
+  bool side_deeper[2] = {false, false}, nearer = false, level = sensor_.rings;
+  const double level_depth = rho + 0.5 * supportRadius (rho);
   // A return in a confirmed voxel whose returns lie on a line supports only a point on that line.
   auto offWire = [&] (std::uint32_t id) {
     const ratf::VoxelMap::Voxel *const w = map_.find ((*sv.keys)[id]);
@@ -273,11 +279,12 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
       return false;
     }
     ++found;
-    return found >= k_;
+    level = level || v.norm () <= level_depth;
+    return found >= k_ && level;
   });
   // A particle in front of a surface has the surface deeper on both sides of it along the ring;
   // a surface seen edge-on passes through the return (nearer on one side), or ends at it.
-  return found >= k_ || (edge_on >= k_ && (nearer || !(side_deeper[0] && side_deeper[1])));
+  return (found >= k_ && level) || (edge_on >= k_ && (nearer || !(side_deeper[0] && side_deeper[1])));
 }
 
 template <typename PointT> void
