@@ -714,9 +714,14 @@ TEST (RangeAwareTemporalFilter, R8NeedsTheNeighbouringBeamNotJustANearbyReturn)
   // 6, 7: control: the adjacent ring's beam 0.9 m deeper, 0.97 m apart: kept.
   c.push_back (spherical<pcl::PointXYZ> (10.0, 250.0, 0.0));
   c.push_back (spherical<pcl::PointXYZ> (10.9, 250.3, 2.0));
+  // 8, 9: the same ring, 0.4 deg apart in azimuth, 1.0 m deeper: within kappa rho dE (1.05 m at
+  // 10 m) and the column, but a return of the point's own ring, beyond R(rho) = 0.10 m and R9's
+  // reach kappa rho G dA = 0.84 m: removed.
+  c.push_back (spherical<pcl::PointXYZ> (10.0, 300.0, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (11.0, 300.4, 0.0));
   Filter f;
   EXPECT_EQ (step (f, c), (pcl::Indices{6, 7}));
-  for (int i = 0; i < 6; ++i)
+  for (int i : {0, 1, 2, 3, 4, 5, 8, 9})
     EXPECT_EQ (f.getLastReasons ()[i], Filter::Unsupported) << i;
 }
 

@@ -232,7 +232,7 @@ namespace arcfilter
         const std::vector<std::uint32_t> *pos;
         const std::vector<std::uint64_t> *keys;  // each point's voxel
         bool weak;  // R7 acts (on, with a valid intensity field)
-        double ring_gate, sin_el, sin_az;  // R8's gate (times rho) and window
+        double ring_gate, sin_el, sin_az, sin_half_az;  // R8's gate (times rho), window and own-ring bound
         double max_phi, cos_max_phi;       // R9's widest angle from the ray
       };
       /** R1 with R7's demand: 1 supported, 2 supported only by R1's K (R7 asked for more), 0 not. */

@@ -196,7 +196,12 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pc
   sv.grid->forEachNear ((*sv.pos)[index], G * G, [&] (std::uint32_t j) {
     const Eigen::Vector3d v = (sv.to_sensor * ((*input_)[sv.grid->ids ()[j]].getVector3fMap () - sv.origin)).template cast<double> ();
     const double hv = std::hypot (v.x (), v.y ());
-    const bool in_ring = inRingWindow (u, hu, nu, v, hv, sin_el);
+    // Another ring only: a return of the point's own ring (its elevation within half an azimuth
+    // step, beyond its jitter, as the sensor geometry tells rings apart) is R1's to judge, or R9's
+    // seen edge-on. A ring whose neighbour is far (a VLP-32C's lowest, 9.4 deg from the next) has
+    // a gate of metres, which its own returns behind a particle would otherwise pass.
+    const bool in_ring = inRingWindow (u, hu, nu, v, hv, sin_el) &&
+                         std::fabs (v.z () * hu - hv * u.z ()) >= sv.sin_half_az * nu * v.norm ();
     const double cross = u.x () * v.y () - u.y () * v.x (), dot = u.x () * v.x () + u.y () * v.y ();
     const bool in_column = dot > 0.0 && std::fabs (cross) <= sv.sin_az * hu * hv;
     found += in_ring && in_column;
@@ -331,6 +336,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   sv.ring_gate = kappa_ * sensor_.elevation_step;
   sv.sin_el = std::sin (std::min (M_PI / 2, 1.5 * sensor_.elevation_step));
   sv.sin_az = std::sin (std::min (M_PI / 2, kappa_ * sensor_.azimuth_step));
+  sv.sin_half_az = std::sin (std::min (M_PI / 2, 0.5 * sensor_.azimuth_step));
   // R8's window by elevation: for each entry of the ring-gap table, its gate and its window, the
   // larger of the ring spacing and the entry's gap; an entry holds the elevations nearer to it
   // than to its neighbours, bounded at the sines of the midpoints.
