@@ -79,6 +79,10 @@ namespace arcfilter
       sample_ids.push_back (s * g.returns / n);
     pcl::Indices nn;
     std::vector<float> sq;
+    auto chord = [&] (std::size_t i, pcl::index_t j) {
+      return (Eigen::Vector3d ((*dirs)[j].x, (*dirs)[j].y, (*dirs)[j].z) - Eigen::Vector3d ((*dirs)[i].x, (*dirs)[i].y, (*dirs)[i].z))
+        .normalized ();
+    };
     // The spacing between neighbouring returns, whatever the pattern: the angle to each sample's
     // nearest distinct direction (chord = angle at these sizes). The chords to them seed the spin
     // axis when the band's axis does not (below).
@@ -91,8 +95,7 @@ namespace arcfilter
             if (static_cast<std::size_t> (nn[k]) != i && sq[k] >= 1e-12f)
             {
               nearest.push_back (std::sqrt (static_cast<double> (sq[k])));
-              const Eigen::Vector3d d = (Eigen::Vector3d ((*dirs)[nn[k]].x, (*dirs)[nn[k]].y, (*dirs)[nn[k]].z) -
-                                         Eigen::Vector3d ((*dirs)[i].x, (*dirs)[i].y, (*dirs)[i].z)).normalized ();
+              const Eigen::Vector3d d = chord (i, nn[k]);
               nearest_chords += d * d.transpose ();
               break;
             }
@@ -170,8 +173,7 @@ namespace arcfilter
             {
               ++along;
               along_steps.push_back (daz);
-              const Eigen::Vector3d d = (Eigen::Vector3d ((*dirs)[nn[k]].x, (*dirs)[nn[k]].y, (*dirs)[nn[k]].z) -
-                                         Eigen::Vector3d ((*dirs)[i].x, (*dirs)[i].y, (*dirs)[i].z)).normalized ();
+              const Eigen::Vector3d d = chord (i, nn[k]);
               chords += d * d.transpose ();
               break;
             }
