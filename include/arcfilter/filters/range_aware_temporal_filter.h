@@ -242,10 +242,10 @@ namespace arcfilter
       /** R8's window at the elevation of \a u (spin frame): its gate (times rho) and the sine of
           its half-height. */
       std::pair<double, double> ringWindow (const ScanView &sv, const Eigen::Vector3d &u) const;
-      /** Whether \a v lies within the elevation window \a sin_el of \a u (spin frame; h the
-          horizontal norms, nu the norm of u). */
+      /** Whether \a v lies within the elevation window \a sin_el of \a u and, by \a sin_min or
+          more, off u's elevation (spin frame; h the horizontal norms, nu the norm of u). */
       static bool inRingWindow (const Eigen::Vector3d &u, double hu, double nu, const Eigen::Vector3d &v, double hv,
-                                double sin_el);
+                                double sin_el, double sin_min = 0.0);
       /** R9: a neighbour within G azimuth steps of the ray, within R1's bound or, with rings, in R8's
           window seen edge-on; none from a wire for a point off it. */
       bool acrossGap (const ScanView &v, pcl::index_t index) const;

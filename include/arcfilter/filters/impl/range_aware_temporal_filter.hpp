@@ -176,10 +176,12 @@ arcfilter::RangeAwareTemporalFilter<PointT>::ringWindow (const ScanView &sv, con
 
 template <typename PointT> bool
 arcfilter::RangeAwareTemporalFilter<PointT>::inRingWindow (const Eigen::Vector3d &u, double hu, double nu,
-                                                           const Eigen::Vector3d &v, double hv, double sin_el)
+                                                           const Eigen::Vector3d &v, double hv, double sin_el,
+                                                           double sin_min)
 {
   // sin(el_v - el_u) |u| |v| = z_v h_u - h_v z_u, cos: h_u h_v + z_u z_v.
-  return hu * hv + u.z () * v.z () > 0.0 && std::fabs (v.z () * hu - hv * u.z ()) <= sin_el * nu * v.norm ();
+  const double s = std::fabs (v.z () * hu - hv * u.z ()), scale = nu * v.norm ();
+  return hu * hv + u.z () * v.z () > 0.0 && s <= sin_el * scale && s >= sin_min * scale;
 }
 
 template <typename PointT> bool
@@ -200,8 +202,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pc
     // step, beyond its jitter, as the sensor geometry tells rings apart) is R1's to judge, or R9's
     // seen edge-on. A ring whose neighbour is far (a VLP-32C's lowest, 9.4 deg from the next) has
     // a gate of metres, which its own returns behind a particle would otherwise pass.
-    const bool in_ring = inRingWindow (u, hu, nu, v, hv, sin_el) &&
-                         std::fabs (v.z () * hu - hv * u.z ()) >= sv.sin_half_az * nu * v.norm ();
+    const bool in_ring = inRingWindow (u, hu, nu, v, hv, sin_el, sv.sin_half_az);
     const double cross = u.x () * v.y () - u.y () * v.x (), dot = u.x () * v.x () + u.y () * v.y ();
     const bool in_column = dot > 0.0 && std::fabs (cross) <= sv.sin_az * hu * hv;
     found += in_ring && in_column;
