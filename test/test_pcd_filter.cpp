@@ -686,6 +686,7 @@ TEST (PcdFilter, MetricsSayHowTheRunEndedAndWhatItRanWith)
   EXPECT_EQ (m["filter"]["ring_spacing_deg"].get<double> (), 1.5);
   EXPECT_FALSE (m["filter"].contains ("radius"));
   EXPECT_TRUE (m["filter"]["rules"]["R10_track_support"].get<bool> ());
+  EXPECT_TRUE (m["filter"]["rules"]["R11_mount_support"].get<bool> ());
   // Every option, the defaults included.
   EXPECT_EQ (m["options"]["--ring-spacing"], "1.5");
   EXPECT_EQ (m["options"]["--octree-resolution"], "1");

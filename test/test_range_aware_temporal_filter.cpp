@@ -978,6 +978,57 @@ TEST (RangeAwareTemporalFilter, R10KeepsAReturnThatContinuesATrackOfLoneReturns)
   EXPECT_TRUE (step (g, late).empty ());
 }
 
+TEST (RangeAwareTemporalFilter, R11KeepsAReturnThatMovesWithTheSensor)
+{
+  // The sensor speeds up along x (0.25 s^2 m at scan s: no constant pace, so R10 finds no track).
+  // A lone return 2.5 m from it at one place of its frame, as a car's hood gives, is removed while
+  // fewer than P = 5 scans have passed since its first sighting, then kept by R11; with R11 off,
+  // never.
+  auto at = [] (int s, const Eigen::Vector3f &local) {
+    Cloud c;
+    const Eigen::Vector3f origin (0.25f * s * s, 0.f, 0.f);
+    const Eigen::Vector3f p = origin + local;
+    c.push_back (pcl::PointXYZ (p.x (), p.y (), p.z ()));
+    c.sensor_origin_ = Eigen::Vector4f (origin.x (), origin.y (), origin.z (), 0.f);
+    return c;
+  };
+  const Eigen::Vector3f hood (2.5f, 0.5f, -0.9f);
+  for (bool on : {true, false})
+  {
+    Filter f;
+    f.setMountSupport (on);
+    EXPECT_TRUE (f.getMountSupport () == on);
+    for (int s = 0; s < 8; ++s)
+    {
+      const auto kept = step (f, at (s, hood));
+      EXPECT_EQ (kept.size (), on && s >= 5 ? 1u : 0u) << s;
+      EXPECT_EQ (f.getLastReasons ()[0], on && s >= 5 ? Filter::Mounted : Filter::Unsupported) << s;
+    }
+  }
+  // Seen once, then again at scan 5: 35 m out, the firing grid drifts by rho dA = 0.12 m, R(rho)
+  // is 0.37 m. At 0.05 m from the first sighting the return is kept, at 0.2 m removed, and not
+  // when the first sighting is older than tau_forget (50 scans).
+  const Eigen::Vector3f far (0.f, 35.f, 1.f);
+  auto again = [&] (float shift, int later) {
+    Filter f;
+    step (f, at (0, far));
+    for (int s = 1; s < later; ++s)
+      step (f, at (s, Eigen::Vector3f (0.f, 0.f, 50.f)));  // the scans between see only sky far up
+    return step (f, at (later, far + Eigen::Vector3f (shift, 0.f, 0.f))).size ();
+  };
+  EXPECT_EQ (again (0.05f, 5), 1u);
+  EXPECT_EQ (again (0.2f, 5), 0u);
+  EXPECT_EQ (again (0.05f, 55), 0u);
+  // A sensor that has not moved: the same place of its frame is the same place of the world,
+  // which is R3's to confirm; with R3 off, R11 does not keep it.
+  Filter still;
+  still.setConfirmation (false);
+  Cloud one;
+  one.push_back (polar (10.0, 30.0, 2.0));
+  for (int s = 0; s < 8; ++s)
+    EXPECT_TRUE (step (still, one).empty ()) << s;
+}
+
 TEST (RangeAwareTemporalFilter, WithoutTemporalMemoryEachScanIsJudgedAsByANewFilter)
 {
   // The wire of R3's case: with memory it is confirmed at scan 5; without, never.

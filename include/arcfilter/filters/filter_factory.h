@@ -50,7 +50,7 @@ namespace arcfilter
     int dsor_k = 5;                        ///< neighbourhood size, the point itself included
     double dsor_std_mul = 0.01;            ///< s
     double dsor_range_mul = 0.05;          ///< r_mul, 1/m
-    // Range-aware temporal filter (ratf): rules R1-R10 of range_aware_temporal_filter.h.
+    // Range-aware temporal filter (ratf): rules R1-R11 of range_aware_temporal_filter.h.
     bool ratf_support = true;              ///< R1 range-aware in-scan support
     bool ratf_persistence = true;          ///< R2 keep points in confirmed voxels
     bool ratf_confirmation = true;         ///< R3 confirm voxels seen >= tau_persist apart
@@ -64,6 +64,7 @@ namespace arcfilter
     bool ratf_ring_support = true;         ///< R8 support from the neighbouring beams of the adjacent rings
     bool ratf_gap_support = true;          ///< R9 support across dropouts along the scan
     bool ratf_track_support = true;        ///< R10 a lone return that continues a track of lone returns
+    bool ratf_mount_support = true;        ///< R11 a lone return where the sensor frame had one, the sensor having moved
     double ratf_reach_m = 40.0;            ///< D_reach, m (paper Sec. III-B: 39.71 m)
     int ratf_k = 1;                        ///< R1 other points of the same scan needed within R(rho)
     bool ratf_weak = true;                 ///< R7 weak returns need K_w neighbours (intensity inputs only)

@@ -11,6 +11,7 @@
 #include <pcl/filters/filter_indices.h>
 
 #include <arcfilter/filters/ratf/free_space.h>
+#include <arcfilter/filters/ratf/mount_store.h>
 #include <arcfilter/filters/ratf/track_store.h>
 #include <arcfilter/filters/ratf/voxel_map.h>
 #include <arcfilter/filters/voxel_grid_index.h>
@@ -52,6 +53,7 @@ namespace arcfilter
     *     between two returns of one structure); without rings (Sensor::rings), a return behind
     *     the point must lie within rho phi of its range (a surface facing the sensor).
     *  R10 support along a track (setTrackSupport): see ratf::TrackStore.
+    *  R11 support in the sensor frame (setMountSupport): see ratf::MountStore.
     *
     * docs/filters.md gives the physical reason for each rule and its measured effect. Points with
     * a NaN/Inf coordinate are never kept. Decisions are deterministic.
@@ -133,6 +135,10 @@ namespace arcfilter
         * looked for (defaults on, 6). */
       void setTrackSupport (bool on, double reach = 6.0) { track_support_ = on; track_reach_ = reach; }
       bool getTrackSupport () const { return track_support_; }
+      /** \brief R11 on/off (default on): a lone return at the place of the sensor frame where an
+        * earlier scan had one, P scans or more before and within tau_forget, after the sensor moved. */
+      void setMountSupport (bool on) { mount_support_ = on; }
+      bool getMountSupport () const { return mount_support_; }
       /** \brief R7 on/off, I_weak in intensity units, the least K_w and R_ref in m (defaults on, 1, 3, 0;
         * R_ref = 0: the intensity is range-compensated and I_weak holds at every range).
         */
@@ -163,7 +169,7 @@ namespace arcfilter
       void reset ();
 
       /** \brief With \a on false, each scan is judged on its own: what earlier scans left (R2-R4,
-        * R6, R10) is cleared before each one, exactly as a new filter would judge it. For frames
+        * R6, R10, R11) is cleared before each one, exactly as a new filter would judge it. For frames
         * whose poses do not register them (identity poses on a moving vehicle), where the memory
         * of one frame would support noise at the same place in the next. On by default. */
       void setTemporalMemory (bool on) { temporal_ = on; }
@@ -173,13 +179,13 @@ namespace arcfilter
 
       /** \brief Why the last call kept or removed each point (diagnostics, tests). */
       enum Reason : std::uint8_t { NonFinite = 0, Supported, Persistent, Confirmed, Vetoed, Revoked, Unsupported, BeyondReach, Adjacent, Weak,
-                                   AcrossRings, AcrossGap, AlongTrack };
+                                   AcrossRings, AcrossGap, AlongTrack, Mounted };
       const std::vector<std::uint8_t> &getLastReasons () const { return reasons_; }
       /** \brief Whether a point with this reason is kept. */
       static bool keeps (std::uint8_t r)
       {
         return r == Supported || r == Persistent || r == Confirmed || r == BeyondReach || r == Adjacent || r == AcrossRings ||
-               r == AcrossGap || r == AlongTrack;
+               r == AcrossGap || r == AlongTrack || r == Mounted;
       }
 
       /** \brief R4 counts for world point \a p against the stored past scans. */
@@ -228,6 +234,7 @@ namespace arcfilter
       {
         Eigen::Vector3f origin;
         Eigen::Matrix3f to_sensor;
+        Eigen::Matrix3f to_frame;  // world to the sensor's own frame (R11)
         const VoxelGridIndex *grid;
         const std::vector<std::uint32_t> *pos;
         const std::vector<std::uint64_t> *keys;  // each point's voxel
@@ -277,6 +284,7 @@ namespace arcfilter
       double gap_steps_ = 8.0;
       bool track_support_ = true;
       double track_reach_ = 6.0;
+      bool mount_support_ = true;
       double reach_ = 40.0;
       bool weak_on_ = true, intensity_valid_ = true;
       float weak_intensity_ = 1.f;
@@ -288,6 +296,7 @@ namespace arcfilter
       ratf::VoxelMap map_;              // R2, R3, R6
       ratf::FreeSpaceVeto free_space_veto_;  // R4
       ratf::TrackStore tracks_;         // R10
+      ratf::MountStore mounts_;         // R11
       std::vector<std::uint8_t> reasons_;
       Prepared own_;  // when no prepared scan was given (keeps its allocations)
       std::shared_ptr<const Prepared> prepared_;

@@ -56,6 +56,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::reset ()
   map_.clear ();
   free_space_veto_.clear ();
   tracks_.clear ();
+  mounts_.clear ();
 }
 
 template <typename PointT> std::size_t
@@ -328,6 +329,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   // sensor whose frame is its spin frame, as most drivers give it).
   sv.to_sensor = Eigen::Quaternionf::FromTwoVectors (sensor_.spin_axis.template cast<float> (), Eigen::Vector3f::UnitZ ())
                    .toRotationMatrix () * input_->sensor_orientation_.conjugate ().toRotationMatrix ();
+  sv.to_frame = input_->sensor_orientation_.conjugate ().toRotationMatrix ();
   sv.grid = &pre->grid;
   sv.pos = &pre->pos;
   sv.keys = &pre->keys;
@@ -430,6 +432,13 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       // R10 last: it searches the lone returns of P scans.
       if (reason == Unsupported && track_support_ && tracks_.onTrack (pw, tol, P, scan_, track_reach_))
         reason = AlongTrack;
+      // R11: the place of the sensor frame where a lone return of P or more scans before was,
+      // the sensor having moved since; an arc stays where it was born in the world. A return of
+      // something mounted with the sensor moves between scans by the firing grid's drift, one
+      // step rho dA, not by R(rho).
+      if (reason == Unsupported && mount_support_ &&
+          mounts_.mounted (sv.to_frame * (pw - sv.origin), pw, std::max (r_min_, rho * sensor_.azimuth_step), P, forget, scan_))
+        reason = Mounted;
       // R6 along a wire, last: it searches the most voxels. A wire crosses the rings one return at a
       // time, the next crossing rho dE / sin(a) along it for a wire at angle a to the scan lines,
       // farther than the voxel R6 looks at once the wire is seen at range. A confirmed voxel whose
@@ -464,22 +473,33 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
     ratf::VoxelMap::observe (map_.at (keys[index]), c, scan_, forget, r == Confirmed);
   }
 
-  // R10's store: this scan's lone returns join, those older than P scans leave.
-  if (track_support_)
+  // R10's and R11's stores: this scan's lone returns join; those older than P scans (R10) or
+  // tau_forget (R11) leave.
+  if (track_support_ || mount_support_)
   {
-    tracks_.begin (scan_, P);
+    if (track_support_)
+      tracks_.begin (scan_, P);
+    if (mount_support_)
+      mounts_.begin (scan_, forget);
     for (const auto index : todo)
     {
       if (index < 0 || static_cast<std::size_t> (index) >= n)
         continue;
       const auto r = reasons_[index];
-      if (r == Unsupported || r == Adjacent || r == Weak || r == AcrossRings || r == AcrossGap || r == AlongTrack)
+      if (r == Unsupported || r == Adjacent || r == Weak || r == AcrossRings || r == AcrossGap || r == AlongTrack ||
+          r == Mounted)
       {
-        const PointT &q = (*input_)[index];
-        tracks_.add (q.x, q.y, q.z, scan_);
+        const Eigen::Vector3f q = (*input_)[index].getVector3fMap ();
+        if (track_support_)
+          tracks_.add (q.x (), q.y (), q.z (), scan_);
+        if (mount_support_)
+          mounts_.add (sv.to_frame * (q - sv.origin), q, scan_);
       }
     }
-    tracks_.commit ();
+    if (track_support_)
+      tracks_.commit ();
+    if (mount_support_)
+      mounts_.commit ();
   }
 
   // Output.
