@@ -1,7 +1,5 @@
 #include <arcfilter/filters/ratf/mount_store.h>
 
-#include <algorithm>
-
 namespace arcfilter
 {
   namespace ratf
@@ -12,7 +10,7 @@ namespace arcfilter
     {
       const float T = static_cast<float> (tol);
       const double tol2 = tol * tol;
-      auto it = std::lower_bound (store_.begin (), store_.end (), qs.x () - T, [] (const Point &t, float x) { return t.x < x; });
+      auto it = store_.from (qs.x () - T);
       for (; it != store_.end () && it->x <= qs.x () + T; ++it)
       {
         if (it->scan + P > scan || it->scan + window < scan)
@@ -25,25 +23,6 @@ namespace arcfilter
           return true;
       }
       return false;
-    }
-
-    void
-    MountStore::begin (std::uint32_t scan, std::uint32_t window)
-    {
-      next_.clear ();
-      for (const auto &t : store_)
-        if (t.scan + window > scan)
-          next_.push_back (t);
-      kept_ = next_.size ();
-    }
-
-    void
-    MountStore::commit ()
-    {
-      auto byX = [] (const Point &a, const Point &b) { return a.x < b.x; };
-      std::sort (next_.begin () + kept_, next_.end (), byX);
-      std::inplace_merge (next_.begin (), next_.begin () + kept_, next_.end (), byX);
-      store_.swap (next_);
     }
   }
 }

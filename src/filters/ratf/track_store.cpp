@@ -11,7 +11,7 @@ namespace arcfilter
     {
       const float L = static_cast<float> (reach);
       const double L2 = reach * reach, tol2 = tol * tol;
-      auto first = std::lower_bound (track_.begin (), track_.end (), q.x () - L, [] (const Point &t, float x) { return t.x < x; });
+      auto first = track_.from (q.x () - L);
       // Earlier returns within L of q but farther than tol (an arc's own earlier returns lie within
       // tol of it: a particle stays where it was born).
       std::vector<const Point *> &near = near_;
@@ -49,25 +49,6 @@ namespace arcfilter
             return true;
         }
       return false;
-    }
-
-    void
-    TrackStore::begin (std::uint32_t scan, std::uint32_t window)
-    {
-      next_.clear ();
-      for (const auto &t : track_)
-        if (t.scan + window > scan)
-          next_.push_back (t);
-      kept_ = next_.size ();
-    }
-
-    void
-    TrackStore::commit ()
-    {
-      auto byX = [] (const Point &a, const Point &b) { return a.x < b.x; };
-      std::sort (next_.begin () + kept_, next_.end (), byX);
-      std::inplace_merge (next_.begin (), next_.begin () + kept_, next_.end (), byX);
-      track_.swap (next_);
     }
   }
 }

@@ -6,6 +6,8 @@
 
 #include <Eigen/Core>
 
+#include <arcfilter/filters/ratf/scan_window.h>
+
 namespace arcfilter
 {
   namespace ratf
@@ -26,12 +28,12 @@ namespace arcfilter
         bool mounted (const Eigen::Vector3f &qs, const Eigen::Vector3f &qw, double tol, std::uint32_t P,
                       std::uint32_t window, std::uint32_t scan) const;
         /** \brief Start the store of \a scan: the returns of the last \a window scans stay. */
-        void begin (std::uint32_t scan, std::uint32_t window);
+        void begin (std::uint32_t scan, std::uint32_t window) { store_.begin (scan, window); }
         /** \brief Add a lone return of the scan begun, in the sensor frame and in the world. */
         void add (const Eigen::Vector3f &s, const Eigen::Vector3f &w, std::uint32_t scan)
-        { next_.push_back ({s.x (), s.y (), s.z (), w.x (), w.y (), w.z (), scan}); }
+        { store_.add ({s.x (), s.y (), s.z (), w.x (), w.y (), w.z (), scan}); }
         /** \brief Make the returns added since begin() searchable. */
-        void commit ();
+        void commit () { store_.commit (); }
         void clear () { store_.clear (); }
         std::size_t size () const { return store_.size (); }
 
@@ -42,8 +44,7 @@ namespace arcfilter
           float wx, wy, wz;  // world
           std::uint32_t scan;
         };
-        std::vector<Point> store_, next_;
-        std::size_t kept_ = 0;  // returns of next_ carried over by begin()
+        ScanWindow<Point> store_;
     };
   }
 }

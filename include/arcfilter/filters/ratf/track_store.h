@@ -6,6 +6,8 @@
 
 #include <Eigen/Core>
 
+#include <arcfilter/filters/ratf/scan_window.h>
+
 namespace arcfilter
 {
   namespace ratf
@@ -27,11 +29,11 @@ namespace arcfilter
         bool onTrack (const Eigen::Vector3f &q, double tol, std::uint32_t window, std::uint32_t scan, double reach);
 
         /** \brief Start the store of \a scan: the returns of the last \a window scans stay. */
-        void begin (std::uint32_t scan, std::uint32_t window);
+        void begin (std::uint32_t scan, std::uint32_t window) { track_.begin (scan, window); }
         /** \brief Add a lone return of the scan begun. */
-        void add (float x, float y, float z, std::uint32_t scan) { next_.push_back ({x, y, z, scan}); }
+        void add (float x, float y, float z, std::uint32_t scan) { track_.add ({x, y, z, scan}); }
         /** \brief Make the returns added since begin() searchable. */
-        void commit ();
+        void commit () { track_.commit (); }
         void clear () { track_.clear (); }
 
         static constexpr std::size_t kMaxNear = 128;
@@ -42,8 +44,7 @@ namespace arcfilter
           float x, y, z;
           std::uint32_t scan;
         };
-        std::vector<Point> track_, next_;
-        std::size_t kept_ = 0;                // returns of next_ carried over by begin()
+        ScanWindow<Point> track_;
         std::vector<const Point *> near_;     // onTrack's candidates (keeps its allocation)
     };
   }
