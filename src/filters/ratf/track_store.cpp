@@ -1,7 +1,5 @@
 #include <arcfilter/filters/ratf/track_store.h>
 
-#include <algorithm>
-
 namespace arcfilter
 {
   namespace ratf

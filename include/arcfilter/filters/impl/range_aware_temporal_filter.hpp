@@ -325,11 +325,11 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
 
   ScanView sv;
   sv.origin = input_->sensor_origin_.template head<3> ();
+  sv.to_frame = input_->sensor_orientation_.conjugate ().toRotationMatrix ();
   // Into the spin frame: the sensor's own frame turned so that its spin axis is z (a no-op for a
   // sensor whose frame is its spin frame, as most drivers give it).
   sv.to_sensor = Eigen::Quaternionf::FromTwoVectors (sensor_.spin_axis.template cast<float> (), Eigen::Vector3f::UnitZ ())
-                   .toRotationMatrix () * input_->sensor_orientation_.conjugate ().toRotationMatrix ();
-  sv.to_frame = input_->sensor_orientation_.conjugate ().toRotationMatrix ();
+                   .toRotationMatrix () * sv.to_frame;
   sv.grid = &pre->grid;
   sv.pos = &pre->pos;
   sv.keys = &pre->keys;

@@ -1,8 +1,6 @@
 #pragma once
 
-#include <cstddef>
 #include <cstdint>
-#include <vector>
 
 #include <Eigen/Core>
 
@@ -35,7 +33,6 @@ namespace arcfilter
         /** \brief Make the returns added since begin() searchable. */
         void commit () { store_.commit (); }
         void clear () { store_.clear (); }
-        std::size_t size () const { return store_.size (); }
 
       private:
         struct Point

@@ -42,7 +42,6 @@ namespace arcfilter
           return std::lower_bound (points_.begin (), points_.end (), x, [] (const Point &t, float v) { return t.x < v; });
         }
         typename std::vector<Point>::const_iterator end () const { return points_.end (); }
-        std::size_t size () const { return points_.size (); }
 
       private:
         std::vector<Point> points_, next_;
