@@ -725,6 +725,51 @@ TEST (RangeAwareTemporalFilter, R8NeedsTheNeighbouringBeamNotJustANearbyReturn)
     EXPECT_EQ (f.getLastReasons ()[i], Filter::Unsupported) << i;
 }
 
+TEST (RangeAwareTemporalFilter, R8KeepsAWireCrossingTheRingsAtAShallowAngleNotAReturnBesideIt)
+{
+  // A straight wire 20 m out crossing the rings (VLP-16, 2 deg apart) at a shallow angle: each
+  // crossing 1.2 m along the wire from the last and 2.5 deg aside in azimuth, beyond R8's column
+  // (kappa dA = 0.6 deg) and R9's cone (G dA = 1.6 deg). R(20 m) = 0.21 m, so R1 supports none.
+  auto along = [] (const pcl::PointXYZ &a, const pcl::PointXYZ &b, double t) {
+    return pcl::PointXYZ (float (a.x + t * (b.x - a.x)), float (a.y + t * (b.y - a.y)), float (a.z + t * (b.z - a.z)));
+  };
+  auto wire = [] (double az) {
+    return std::make_pair (spherical<pcl::PointXYZ> (20.0, az, -3.0), spherical<pcl::PointXYZ> (20.3, az + 2.5, -1.0));
+  };
+  Cloud c;
+  // 0-3: four crossings of one wire: kept, the end ones by the crossings after them.
+  auto [a0, b0] = wire (30.0);
+  for (double t : {0.0, 1.0, 2.0, 3.0})
+    c.push_back (along (a0, b0, t));
+  // 4, 5: two crossings only: a line needs a third. Removed.
+  auto [a1, b1] = wire (90.0);
+  c.push_back (a1);
+  c.push_back (b1);
+  // 6-8: the middle return 0.6 m nearer the sensor than the wire's line (an arc particle beside a
+  // conductor whose own crossing is missing); the tube is half R(rho), 0.10 m. Removed, and the
+  // two crossings with it.
+  auto [a2, b2] = wire (150.0);
+  c.push_back (a2);
+  c.push_back (spherical<pcl::PointXYZ> (20.3 - 0.6, 152.5, -1.0));
+  c.push_back (along (a2, b2, 2.0));
+  // 9-11: the middle return on the line but 0.7 of the way between the other two (spacings 1.6 and
+  // 0.7 m, ratio 2.3): not a wire's even crossings. The middle one is removed; the outer ones,
+  // two rings apart (4 deg), each see only it.
+  auto [a3, b3] = wire (210.0);
+  c.push_back (a3);
+  c.push_back (along (a3, b3, 1.4));
+  c.push_back (along (a3, b3, 2.0));
+  Filter f;
+  EXPECT_EQ (step (f, c), (pcl::Indices{0, 1, 2, 3}));
+  for (int i = 0; i < 4; ++i)
+    EXPECT_EQ (f.getLastReasons ()[i], Filter::AcrossRings) << i;
+  for (int i = 4; i < 12; ++i)
+    EXPECT_EQ (f.getLastReasons ()[i], Filter::Unsupported) << i;
+  Filter g;
+  g.setRingSupport (false);
+  EXPECT_TRUE (step (g, c).empty ());
+}
+
 TEST (RangeAwareTemporalFilter, R8DoesNotSupportAWeakReturn)
 {
   // The pole of R8's first case, with weak returns (intensity 0): R7 asks for a surface's support

@@ -244,8 +244,24 @@ namespace arcfilter
       };
       /** R1 with R7's demand: 1 supported, 2 supported only by R1's K (R7 asked for more), 0 not. */
       std::uint8_t inScanSupport (const ScanView &v, pcl::index_t index) const;
-      /** R8: a neighbour in the adjacent rings of the same azimuth column. */
+      /** R8: a neighbour in the adjacent rings of the same azimuth column, or a wire's crossings of
+          the next rings on the point's line. */
       bool acrossRings (const ScanView &v, pcl::index_t index) const;
+      /** A return of an adjacent ring outside R8's column (spin frame, its grid slot, above the point). */
+      struct WireCrossing
+      {
+        Eigen::Vector3d v;
+        std::uint32_t j;
+        bool above;
+      };
+      struct WireCrossings
+      {
+        std::array<WireCrossing, 8> at;
+        std::size_t n = 0;
+      };
+      /** R8 along a wire: the point \a u (spin frame, range rho) and returns of the next two rings
+          lie on one line, evenly spaced. */
+      bool alongWire (const ScanView &sv, const Eigen::Vector3d &u, double rho, const WireCrossings &side) const;
       /** R8's window at the elevation of \a u (spin frame): its gate (times rho) and the sine of
           its half-height. */
       std::pair<double, double> ringWindow (const ScanView &sv, const Eigen::Vector3d &u) const;

@@ -196,6 +196,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pc
   const auto [ring_gate, sin_el] = ringWindow (sv, u);
   const double G = std::max (r_min_, ring_gate * rho);
   int found = 0;
+  WireCrossings side;
   sv.grid->forEachNear ((*sv.pos)[index], G * G, [&] (std::uint32_t j) {
     const Eigen::Vector3d v = (sv.to_sensor * ((*input_)[sv.grid->ids ()[j]].getVector3fMap () - sv.origin)).template cast<double> ();
     const double hv = std::hypot (v.x (), v.y ());
@@ -207,9 +208,54 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pc
     const double cross = u.x () * v.y () - u.y () * v.x (), dot = u.x () * v.x () + u.y () * v.y ();
     const bool in_column = dot > 0.0 && std::fabs (cross) <= sv.sin_az * hu * hv;
     found += in_ring && in_column;
+    if (in_ring && !in_column && side.n < side.at.size ())
+      side.at[side.n++] = {v, j, v.z () * hu - hv * u.z () > 0.0};
     return found >= k_;
   });
-  return found >= k_;
+  return found >= k_ || (k_ <= 2 && alongWire (sv, u, rho, side));
+}
+
+template <typename PointT> bool
+arcfilter::RangeAwareTemporalFilter<PointT>::alongWire (const ScanView &sv, const Eigen::Vector3d &u, double rho,
+                                                        const WireCrossings &side) const
+{
+  // A wire at angle a to the scan lines crosses the adjacent ring rho dE / sin(a) along it, and
+  // kappa dA or more aside in azimuth once a is below about 70 deg: outside R8's column, but on
+  // the wire's line, as is the crossing of the ring after. Three returns of three successive
+  // rings on one line, each within half R(rho) of it (the beam's own step across a wire) and
+  // evenly spaced along it (ratio 1/2 to 2, the range changing along the wire), are a wire; an
+  // arc particle beside a wire or in front of a surface lies metres off the line through two of
+  // their returns.
+  const double tube2 = wireTube (rho) * wireTube (rho);
+  auto onLine = [&] (const Eigen::Vector3d &a, const Eigen::Vector3d &d, const Eigen::Vector3d &q, double lo, double hi) {
+    const Eigen::Vector3d w = q - a;
+    const double t = w.dot (d) / d.squaredNorm ();
+    return t >= lo && t <= hi && (w - t * d).squaredNorm () <= tube2;
+  };
+  // The point between the crossings of the rings above and below it.
+  for (std::size_t a = 0; a < side.n; ++a)
+    for (std::size_t b = 0; b < side.n; ++b)
+      if (side.at[a].above && !side.at[b].above &&
+          onLine (side.at[b].v, side.at[a].v - side.at[b].v, u, 1.0 / 3.0, 2.0 / 3.0))
+        return true;
+  // The point at the end of the crossings in view: the crossing of the next ring on past the
+  // adjacent one, in that ring's window.
+  for (std::size_t a = 0; a < side.n; ++a)
+  {
+    const WireCrossing &c = side.at[a];
+    const Eigen::Vector3d d = c.v - u;
+    const double hc = std::hypot (c.v.x (), c.v.y ()), nc = c.v.norm ();
+    const double sin_c = ringWindow (sv, c.v).second;
+    const double reach = 2.0 * d.norm ();
+    if (sv.grid->forEachNear (c.j, reach * reach, [&] (std::uint32_t j) {
+          const Eigen::Vector3d q = (sv.to_sensor * ((*input_)[sv.grid->ids ()[j]].getVector3fMap () - sv.origin)).template cast<double> ();
+          const double hq = std::hypot (q.x (), q.y ());
+          return (q.z () * hc - hq * c.v.z () > 0.0) == c.above && inRingWindow (c.v, hc, nc, q, hq, sin_c, sv.sin_half_az) &&
+                 onLine (u, d, q, 1.5, 3.0);
+        }))
+      return true;
+  }
+  return false;
 }
 
 template <typename PointT> bool
