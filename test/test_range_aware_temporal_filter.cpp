@@ -768,6 +768,18 @@ TEST (RangeAwareTemporalFilter, R8KeepsAWireCrossingTheRingsAtAShallowAngleNotAR
   Filter g;
   g.setRingSupport (false);
   EXPECT_TRUE (step (g, c).empty ());
+  // Rings 0.5 deg apart: crossings 0.30 m apart (0.7 deg aside), beyond R(rho) but within 2 R(rho),
+  // where three returns of any rough surface line up within half R by chance. With R9 off (its
+  // cone would bridge them), removed.
+  Cloud dense;
+  for (int k = -1; k <= 1; ++k)
+    dense.push_back (spherical<pcl::PointXYZ> (20.0, 30.0 + 0.7 * k, 0.5 * k));
+  Filter::Sensor s;
+  s.elevation_step = 0.5 * kDeg;
+  Filter h;
+  h.setSensor (s);
+  h.setGapSupport (false);
+  EXPECT_TRUE (step (h, dense).empty ());
 }
 
 TEST (RangeAwareTemporalFilter, R8DoesNotSupportAWeakReturn)
@@ -978,6 +990,44 @@ TEST (RangeAwareTemporalFilter, R9TakesNoSupportFromAWireForAPointOffIt)
   EXPECT_EQ (run (wire, 0, false).first, Filter::AcrossGap);
   EXPECT_EQ (run (wire, 6, true).first, Filter::Unsupported);
   EXPECT_EQ (run (wire, 0, true).first, Filter::AcrossGap);
+}
+
+TEST (RangeAwareTemporalFilter, R9TakesNoSupportFromAWireCrossingSeenInTheScanForAPointOffIt)
+{
+  // VLP-16 rings (2 deg apart, dA 0.2 deg) at 26 m: R(rho) = 0.27 m, R9's cone G dA = 1.6 deg.
+  //   0-2 a pole crossing the rings at elevation -2, 0 and 2 deg, azimuth 30 (and -4: 12): each
+  //       crossing one firing wide, 0.91 m from the next, on one line: a wire's (R8 keeps them);
+  //   3   a particle on the middle ring 1.4 deg (7 steps, 0.64 m) aside, within R9's bound
+  //       kappa rho phi = 1.9 m of the pole's crossing of its ring, which supports only a point
+  //       on the pole's line: removed;
+  //   4   a return on the pole's line between the crossings (elevation -0.9, 0.41 m from the
+  //       middle one, 1.66 deg from the particle): with R8 off, R9 keeps it from the crossings
+  //       beside it, which support a point on their line.
+  // 5-10 the same pole at azimuth 90 with its middle crossing 4 firings wide (a surface along the
+  // ring, azimuth 89.4-90): that crossing is no wire, and the particle beside it (11) is bridged.
+  Cloud c;
+  for (double el : {-2.0, 0.0, 2.0})
+    c.push_back (spherical<pcl::PointXYZ> (26.0, 30.0, el));
+  c.push_back (spherical<pcl::PointXYZ> (26.0, 31.4, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (26.0, 30.0, -0.9));
+  for (double el : {-2.0, 2.0})
+    c.push_back (spherical<pcl::PointXYZ> (26.0, 90.0, el));
+  for (double az : {89.4, 89.6, 89.8, 90.0})
+    c.push_back (spherical<pcl::PointXYZ> (26.0, az, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (26.0, 91.4, 0.0));
+  c.push_back (spherical<pcl::PointXYZ> (26.0, 30.0, -4.0));
+  Filter f;
+  const pcl::Indices kept = step (f, c);
+  EXPECT_EQ (f.getLastReasons ()[3], Filter::Unsupported);
+  EXPECT_EQ (f.getLastReasons ()[11], Filter::AcrossGap);
+  for (int i : {0, 1, 2, 4, 12})
+    EXPECT_TRUE (has (kept, i)) << i;
+  Filter g;
+  g.setRingSupport (false);
+  step (g, c);
+  EXPECT_EQ (g.getLastReasons ()[3], Filter::Unsupported);
+  EXPECT_EQ (g.getLastReasons ()[4], Filter::AcrossGap);
+  EXPECT_EQ (g.getLastReasons ()[11], Filter::AcrossGap);
 }
 
 TEST (RangeAwareTemporalFilter, R10KeepsAReturnThatContinuesATrackOfLoneReturns)

@@ -259,9 +259,19 @@ namespace arcfilter
         std::array<WireCrossing, 8> at;
         std::size_t n = 0;
       };
+      /** Whether b lies between a and c as a wire's crossings of three successive rings do: within
+          \a tube of the line a-c, a third to two thirds of the way along it, and each spacing at
+          least \a gap. */
+      static bool wireTriple (const Eigen::Vector3d &a, const Eigen::Vector3d &b, const Eigen::Vector3d &c, double tube,
+                              double gap);
       /** R8 along a wire: the point \a u (spin frame, range rho) and returns of the next two rings
           lie on one line, evenly spaced. */
       bool alongWire (const ScanView &sv, const Eigen::Vector3d &u, double rho, const WireCrossings &side) const;
+      /** Whether the return at grid slot \a slot (spin frame \a q) is a wire's crossing of its ring:
+          at most one other return of its ring within R(rho), and the crossings \a a and \a c of the
+          rings below and above on one line through it (wireTriple). */
+      bool wireCrossing (const ScanView &sv, std::uint32_t slot, const Eigen::Vector3d &q, Eigen::Vector3d &a,
+                         Eigen::Vector3d &c) const;
       /** R8's window at the elevation of \a u (spin frame): its gate (times rho) and the sine of
           its half-height. */
       std::pair<double, double> ringWindow (const ScanView &sv, const Eigen::Vector3d &u) const;

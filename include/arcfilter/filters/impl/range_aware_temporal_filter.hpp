@@ -216,45 +216,83 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pc
 }
 
 template <typename PointT> bool
+arcfilter::RangeAwareTemporalFilter<PointT>::wireTriple (const Eigen::Vector3d &a, const Eigen::Vector3d &b,
+                                                         const Eigen::Vector3d &c, double tube, double gap)
+{
+  const Eigen::Vector3d d = c - a, w = b - a;
+  const double t = w.dot (d) / d.squaredNorm ();
+  return t >= 1.0 / 3.0 && t <= 2.0 / 3.0 && (w - t * d).squaredNorm () <= tube * tube && w.squaredNorm () >= gap * gap &&
+         (c - b).squaredNorm () >= gap * gap;
+}
+
+template <typename PointT> bool
 arcfilter::RangeAwareTemporalFilter<PointT>::alongWire (const ScanView &sv, const Eigen::Vector3d &u, double rho,
                                                         const WireCrossings &side) const
 {
   // A wire at angle a to the scan lines crosses the adjacent ring rho dE / sin(a) along it, and
   // kappa dA or more aside in azimuth once a is below about 70 deg: outside R8's column, but on
-  // the wire's line, as is the crossing of the ring after. Three returns of three successive
-  // rings on one line, each within half R(rho) of it (the beam's own step across a wire) and
-  // evenly spaced along it (ratio 1/2 to 2, the range changing along the wire), are a wire; an
-  // arc particle beside a wire or in front of a surface lies metres off the line through two of
-  // their returns.
-  const double tube2 = wireTube (rho) * wireTube (rho);
-  auto onLine = [&] (const Eigen::Vector3d &a, const Eigen::Vector3d &d, const Eigen::Vector3d &q, double lo, double hi) {
-    const Eigen::Vector3d w = q - a;
-    const double t = w.dot (d) / d.squaredNorm ();
-    return t >= lo && t <= hi && (w - t * d).squaredNorm () <= tube2;
-  };
+  // the wire's line, as is the crossing of the ring after (wireTriple). An arc particle beside a
+  // wire or in front of a surface lies metres off the line through two of their returns.
+  const double tube = wireTube (rho), gap = 2.0 * supportRadius (rho);
   // The point between the crossings of the rings above and below it.
   for (std::size_t a = 0; a < side.n; ++a)
     for (std::size_t b = 0; b < side.n; ++b)
-      if (side.at[a].above && !side.at[b].above &&
-          onLine (side.at[b].v, side.at[a].v - side.at[b].v, u, 1.0 / 3.0, 2.0 / 3.0))
+      if (side.at[a].above && !side.at[b].above && wireTriple (side.at[b].v, u, side.at[a].v, tube, gap))
         return true;
   // The point at the end of the crossings in view: the crossing of the next ring on past the
   // adjacent one, in that ring's window.
   for (std::size_t a = 0; a < side.n; ++a)
   {
     const WireCrossing &c = side.at[a];
-    const Eigen::Vector3d d = c.v - u;
     const double hc = std::hypot (c.v.x (), c.v.y ()), nc = c.v.norm ();
     const double sin_c = ringWindow (sv, c.v).second;
-    const double reach = 2.0 * d.norm ();
+    const double reach = 2.0 * (c.v - u).norm ();
     if (sv.grid->forEachNear (c.j, reach * reach, [&] (std::uint32_t j) {
           const Eigen::Vector3d q = (sv.to_sensor * ((*input_)[sv.grid->ids ()[j]].getVector3fMap () - sv.origin)).template cast<double> ();
           const double hq = std::hypot (q.x (), q.y ());
           return (q.z () * hc - hq * c.v.z () > 0.0) == c.above && inRingWindow (c.v, hc, nc, q, hq, sin_c, sv.sin_half_az) &&
-                 onLine (u, d, q, 1.5, 3.0);
+                 wireTriple (u, c.v, q, tube, gap);
         }))
       return true;
   }
+  return false;
+}
+
+template <typename PointT> bool
+arcfilter::RangeAwareTemporalFilter<PointT>::wireCrossing (const ScanView &sv, std::uint32_t slot, const Eigen::Vector3d &q,
+                                                           Eigen::Vector3d &a, Eigen::Vector3d &c) const
+{
+  const double hq = std::hypot (q.x (), q.y ()), nq = q.norm ();
+  const auto [gate, sin_el] = ringWindow (sv, q);
+  const double G = std::max (r_min_, gate * nq), R = supportRadius (nq);
+  // A wire's crossing of a ring is one or two firings wide: its width and the footprint, 3 mrad,
+  // stay below two azimuth steps beyond a few metres. Two others of its ring within R(rho) are
+  // a surface, or structure wider than a wire.
+  int along = 0;
+  WireCrossings side;
+  sv.grid->forEachNear (slot, G * G, [&] (std::uint32_t j) {
+    const Eigen::Vector3d v = (sv.to_sensor * ((*input_)[sv.grid->ids ()[j]].getVector3fMap () - sv.origin)).template cast<double> ();
+    const double hv = std::hypot (v.x (), v.y ());
+    if (inRingWindow (q, hq, nq, v, hv, sv.sin_half_az))
+    {
+      along += (v - q).squaredNorm () <= R * R;
+      return along >= 2;
+    }
+    if (side.n < side.at.size () && inRingWindow (q, hq, nq, v, hv, sin_el, sv.sin_half_az))
+      side.at[side.n++] = {v, j, v.z () * hq - hv * q.z () > 0.0};
+    return false;
+  });
+  if (along >= 2)
+    return false;
+  const double tube = wireTube (nq), gap = 2.0 * R;
+  for (std::size_t i = 0; i < side.n; ++i)
+    for (std::size_t k = 0; k < side.n; ++k)
+      if (side.at[i].above && !side.at[k].above && wireTriple (side.at[k].v, q, side.at[i].v, tube, gap))
+      {
+        a = side.at[k].v;
+        c = side.at[i].v;
+        return true;
+      }
   return false;
 }
 
@@ -284,10 +322,17 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
   // form's two sides tell a particle from a surface.
   bool side_deeper[2] = {false, false}, nearer = false, level = sensor_.rings;
   const double level_depth = rho + 0.5 * supportRadius (rho);
-  // A return in a confirmed voxel whose returns lie on a line supports only a point on that line.
-  auto offWire = [&] (std::uint32_t id) {
+  // A return in a confirmed voxel whose returns lie on a line supports only a point on that line,
+  // and so does a wire's crossing of its ring seen in this scan (wireCrossing).
+  auto offWire = [&] (std::uint32_t id, std::uint32_t slot, const Eigen::Vector3f &qw) {
     const ratf::VoxelMap::Voxel *const w = map_.find ((*sv.keys)[id]);
-    return w && w->confirmed && ratf::VoxelMap::offLine (pw, *w, shape_sigmas_, across);
+    if (w && w->confirmed && ratf::VoxelMap::offLine (pw, *w, shape_sigmas_, across))
+      return true;
+    Eigen::Vector3d a, c;
+    if (!(sensor_.rings && wireCrossing (sv, slot, (sv.to_sensor * (qw - sv.origin)).template cast<double> (), a, c)))
+      return false;
+    const Eigen::Vector3d d = c - a, w_p = us - a;
+    return (w_p - (w_p.dot (d) / d.squaredNorm ()) * d).squaredNorm () > across * across;
   };
   sv.grid->forEachNear ((*sv.pos)[index], reach * reach, [&] (std::uint32_t j) {
     const std::uint32_t id = sv.grid->ids ()[j];
@@ -321,7 +366,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
     // a line supports only a point on that line, within the tube of R6 along a wire. Below a
     // conductor seen from above the conductor's returns are what the disc reaches; along a ring,
     // the conductor's crossing of the ring beside a particle.
-    if (!(bridged || edge) || offWire (id))
+    if (!(bridged || edge) || offWire (id, j, qw))
       return false;
     if (edge)
     {
