@@ -47,11 +47,14 @@ namespace arcfilter
     *     within R(rho), or one that is not weak: a partial footprint on an edge is weak and has a
     *     full-strength surface beside it.
     *  R8 support across rings (setRingSupport): a neighbour in the adjacent rings of the same
-    *     azimuth column within kappa rho dE (thin structure crossing the scan lines).
+    *     azimuth column within kappa rho dE (thin structure crossing the scan lines), or returns
+    *     of the next two rings on one line with the point, evenly spaced (a wire crossing the
+    *     scan lines at a shallow angle).
     *  R9 support across gaps (setGapSupport): a return within G azimuth steps of the ray's
     *     direction and within kappa rho phi of the point, phi the angle between them (a dropout
     *     between two returns of one structure); without rings (Sensor::rings), a return behind
-    *     the point must lie within rho phi of its range (a surface facing the sensor).
+    *     the point must lie within rho phi of its range (a surface facing the sensor). A wire's
+    *     return supports only a point on its line.
     *  R10 support along a track (setTrackSupport): see ratf::TrackStore.
     *  R11 support in the sensor frame (setMountSupport): see ratf::MountStore.
     *
