@@ -250,7 +250,7 @@ namespace arcfilter
       /** R8: a neighbour in the adjacent rings of the same azimuth column, or a wire's crossings of
           the next rings on the point's line. */
       bool acrossRings (const ScanView &v, pcl::index_t index) const;
-      /** A return of an adjacent ring outside R8's column (spin frame, its grid slot, above the point). */
+      /** A return of an adjacent ring: spin frame, grid slot, and whether it lies above the point. */
       struct WireCrossing
       {
         Eigen::Vector3d v;

@@ -229,10 +229,11 @@ template <typename PointT> bool
 arcfilter::RangeAwareTemporalFilter<PointT>::alongWire (const ScanView &sv, const Eigen::Vector3d &u, double rho,
                                                         const WireCrossings &side) const
 {
-  // A wire at angle a to the scan lines crosses the adjacent ring rho dE / sin(a) along it, and
-  // kappa dA or more aside in azimuth once a is below about 70 deg: outside R8's column, but on
-  // the wire's line, as is the crossing of the ring after (wireTriple). An arc particle beside a
-  // wire or in front of a surface lies metres off the line through two of their returns.
+  // A wire at angle a to the scan lines crosses the adjacent ring rho dE / sin(a) along it and
+  // dE / tan(a) aside in azimuth, beyond kappa dA once a is below 73 deg on a VLP-16: outside R8's
+  // column, but on the wire's line, as is the crossing of the ring after (wireTriple). An arc
+  // particle beside a wire or in front of a surface lies 0.5 m or more off the line through two
+  // of their returns.
   const double tube = wireTube (rho), gap = 2.0 * supportRadius (rho);
   // The point between the crossings of the rings above and below it.
   for (std::size_t a = 0; a < side.n; ++a)
