@@ -262,11 +262,26 @@ namespace arcfilter
         std::array<WireCrossing, 8> at;
         std::size_t n = 0;
       };
+      /** \a p in the spin frame, relative to the sensor. */
+      static Eigen::Vector3d spinFrame (const ScanView &sv, const Eigen::Vector3f &p)
+      {
+        return (sv.to_sensor * (p - sv.origin)).template cast<double> ();
+      }
+      /** sin(el_v - el_u) |u| |v| for spin-frame vectors with horizontal norms hu, hv: positive
+          when v lies above u. */
+      static double elevationSine (const Eigen::Vector3d &u, double hu, const Eigen::Vector3d &v, double hv)
+      {
+        return v.z () * hu - hv * u.z ();
+      }
       /** Whether b lies between a and c as a wire's crossings of three successive rings do: within
           \a tube of the line a-c, a third to two thirds of the way along it, and each spacing at
           least \a gap. */
       static bool wireTriple (const Eigen::Vector3d &a, const Eigen::Vector3d &b, const Eigen::Vector3d &c, double tube,
                               double gap);
+      /** Whether \a b lies between a crossing of the ring above and one of the ring below in \a side
+          (wireTriple); \a below and \a above, when given, receive them. */
+      static bool between (const WireCrossings &side, const Eigen::Vector3d &b, double tube, double gap,
+                           Eigen::Vector3d *below = nullptr, Eigen::Vector3d *above = nullptr);
       /** R8 along a wire: the point \a u (spin frame, range rho) and returns of the next two rings
           lie on one line, evenly spaced. */
       bool alongWire (const ScanView &sv, const Eigen::Vector3d &u, double rho, const WireCrossings &side) const;

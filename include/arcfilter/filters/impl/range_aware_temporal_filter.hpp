@@ -180,8 +180,8 @@ arcfilter::RangeAwareTemporalFilter<PointT>::inRingWindow (const Eigen::Vector3d
                                                            const Eigen::Vector3d &v, double hv, double sin_el,
                                                            double sin_min)
 {
-  // sin(el_v - el_u) |u| |v| = z_v h_u - h_v z_u, cos: h_u h_v + z_u z_v.
-  const double s = std::fabs (v.z () * hu - hv * u.z ()), scale = nu * v.norm ();
+  // cos(el_v - el_u) |u| |v| = h_u h_v + z_u z_v.
+  const double s = std::fabs (elevationSine (u, hu, v, hv)), scale = nu * v.norm ();
   return hu * hv + u.z () * v.z () > 0.0 && s <= sin_el * scale && s >= sin_min * scale;
 }
 
@@ -191,14 +191,14 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pc
   const PointT &p = (*input_)[index];
   const Eigen::Vector3f pw = p.getVector3fMap ();
   const double rho = (pw - sv.origin).norm ();
-  const Eigen::Vector3d u = (sv.to_sensor * (pw - sv.origin)).template cast<double> ();
+  const Eigen::Vector3d u = spinFrame (sv, pw);
   const double hu = std::hypot (u.x (), u.y ()), nu = u.norm ();
   const auto [ring_gate, sin_el] = ringWindow (sv, u);
   const double G = std::max (r_min_, ring_gate * rho);
   int found = 0;
   WireCrossings side;
   sv.grid->forEachNear ((*sv.pos)[index], G * G, [&] (std::uint32_t j) {
-    const Eigen::Vector3d v = (sv.to_sensor * ((*input_)[sv.grid->ids ()[j]].getVector3fMap () - sv.origin)).template cast<double> ();
+    const Eigen::Vector3d v = spinFrame (sv, (*input_)[sv.grid->ids ()[j]].getVector3fMap ());
     const double hv = std::hypot (v.x (), v.y ());
     // Another ring only: a return of the point's own ring (its elevation within half an azimuth
     // step, beyond its jitter, as the sensor geometry tells rings apart) is R1's to judge, or R9's
@@ -209,7 +209,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pc
     const bool in_column = dot > 0.0 && std::fabs (cross) <= sv.sin_az * hu * hv;
     found += in_ring && in_column;
     if (in_ring && !in_column && side.n < side.at.size ())
-      side.at[side.n++] = {v, j, v.z () * hu - hv * u.z () > 0.0};
+      side.at[side.n++] = {v, j, elevationSine (u, hu, v, hv) > 0.0};
     return found >= k_;
   });
   return found >= k_ || (k_ <= 2 && alongWire (sv, u, rho, side));
@@ -226,6 +226,23 @@ arcfilter::RangeAwareTemporalFilter<PointT>::wireTriple (const Eigen::Vector3d &
 }
 
 template <typename PointT> bool
+arcfilter::RangeAwareTemporalFilter<PointT>::between (const WireCrossings &side, const Eigen::Vector3d &b, double tube,
+                                                      double gap, Eigen::Vector3d *below, Eigen::Vector3d *above)
+{
+  for (std::size_t i = 0; i < side.n; ++i)
+    for (std::size_t k = 0; k < side.n; ++k)
+      if (side.at[i].above && !side.at[k].above && wireTriple (side.at[k].v, b, side.at[i].v, tube, gap))
+      {
+        if (below)
+          *below = side.at[k].v;
+        if (above)
+          *above = side.at[i].v;
+        return true;
+      }
+  return false;
+}
+
+template <typename PointT> bool
 arcfilter::RangeAwareTemporalFilter<PointT>::alongWire (const ScanView &sv, const Eigen::Vector3d &u, double rho,
                                                         const WireCrossings &side) const
 {
@@ -236,10 +253,8 @@ arcfilter::RangeAwareTemporalFilter<PointT>::alongWire (const ScanView &sv, cons
   // of their returns.
   const double tube = wireTube (rho), gap = 2.0 * supportRadius (rho);
   // The point between the crossings of the rings above and below it.
-  for (std::size_t a = 0; a < side.n; ++a)
-    for (std::size_t b = 0; b < side.n; ++b)
-      if (side.at[a].above && !side.at[b].above && wireTriple (side.at[b].v, u, side.at[a].v, tube, gap))
-        return true;
+  if (between (side, u, tube, gap))
+    return true;
   // The point at the end of the crossings in view: the crossing of the next ring on past the
   // adjacent one, in that ring's window.
   for (std::size_t a = 0; a < side.n; ++a)
@@ -249,9 +264,9 @@ arcfilter::RangeAwareTemporalFilter<PointT>::alongWire (const ScanView &sv, cons
     const double sin_c = ringWindow (sv, c.v).second;
     const double reach = 2.0 * (c.v - u).norm ();
     if (sv.grid->forEachNear (c.j, reach * reach, [&] (std::uint32_t j) {
-          const Eigen::Vector3d q = (sv.to_sensor * ((*input_)[sv.grid->ids ()[j]].getVector3fMap () - sv.origin)).template cast<double> ();
+          const Eigen::Vector3d q = spinFrame (sv, (*input_)[sv.grid->ids ()[j]].getVector3fMap ());
           const double hq = std::hypot (q.x (), q.y ());
-          return (q.z () * hc - hq * c.v.z () > 0.0) == c.above && inRingWindow (c.v, hc, nc, q, hq, sin_c, sv.sin_half_az) &&
+          return (elevationSine (c.v, hc, q, hq) > 0.0) == c.above && inRingWindow (c.v, hc, nc, q, hq, sin_c, sv.sin_half_az) &&
                  wireTriple (u, c.v, q, tube, gap);
         }))
       return true;
@@ -272,7 +287,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::wireCrossing (const ScanView &sv, s
   int along = 0;
   WireCrossings side;
   sv.grid->forEachNear (slot, G * G, [&] (std::uint32_t j) {
-    const Eigen::Vector3d v = (sv.to_sensor * ((*input_)[sv.grid->ids ()[j]].getVector3fMap () - sv.origin)).template cast<double> ();
+    const Eigen::Vector3d v = spinFrame (sv, (*input_)[sv.grid->ids ()[j]].getVector3fMap ());
     const double hv = std::hypot (v.x (), v.y ());
     if (inRingWindow (q, hq, nq, v, hv, sv.sin_half_az))
     {
@@ -280,21 +295,12 @@ arcfilter::RangeAwareTemporalFilter<PointT>::wireCrossing (const ScanView &sv, s
       return along >= 2;
     }
     if (side.n < side.at.size () && inRingWindow (q, hq, nq, v, hv, sin_el, sv.sin_half_az))
-      side.at[side.n++] = {v, j, v.z () * hq - hv * q.z () > 0.0};
+      side.at[side.n++] = {v, j, elevationSine (q, hq, v, hv) > 0.0};
     return false;
   });
   if (along >= 2)
     return false;
-  const double tube = wireTube (nq), gap = 2.0 * R;
-  for (std::size_t i = 0; i < side.n; ++i)
-    for (std::size_t k = 0; k < side.n; ++k)
-      if (side.at[i].above && !side.at[k].above && wireTriple (side.at[k].v, q, side.at[i].v, tube, gap))
-      {
-        a = side.at[k].v;
-        c = side.at[i].v;
-        return true;
-      }
-  return false;
+  return between (side, q, wireTube (nq), 2.0 * R, &a, &c);
 }
 
 template <typename PointT> bool
@@ -311,7 +317,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
   double hu = 0.0, sin_el = 0.0;
   if (sensor_.rings)
   {
-    us = (sv.to_sensor * (pw - sv.origin)).template cast<double> ();
+    us = spinFrame (sv, pw);
     hu = std::hypot (us.x (), us.y ());
     sin_el = ringWindow (sv, us).second;
   }
@@ -325,12 +331,12 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
   const double level_depth = rho + 0.5 * supportRadius (rho);
   // A return in a confirmed voxel whose returns lie on a line supports only a point on that line,
   // and so does a wire's crossing of its ring seen in this scan (wireCrossing).
-  auto offWire = [&] (std::uint32_t id, std::uint32_t slot, const Eigen::Vector3f &qw) {
+  auto offWire = [&] (std::uint32_t id, std::uint32_t slot, const Eigen::Vector3d &qs) {
     const ratf::VoxelMap::Voxel *const w = map_.find ((*sv.keys)[id]);
     if (w && w->confirmed && ratf::VoxelMap::offLine (pw, *w, shape_sigmas_, across))
       return true;
     Eigen::Vector3d a, c;
-    if (!(sensor_.rings && wireCrossing (sv, slot, (sv.to_sensor * (qw - sv.origin)).template cast<double> (), a, c)))
+    if (!(sensor_.rings && wireCrossing (sv, slot, qs, a, c)))
       return false;
     const Eigen::Vector3d d = c - a, w_p = us - a;
     return (w_p - (w_p.dot (d) / d.squaredNorm ()) * d).squaredNorm () > across * across;
@@ -360,14 +366,18 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
     bool edge = false;
     if (!bridged && sensor_.rings)
     {
-      vs = (sv.to_sensor * (qw - sv.origin)).template cast<double> ();
+      vs = spinFrame (sv, qw);
       edge = inRingWindow (us, hu, rho, vs, std::hypot (vs.x (), vs.y ()), sin_el);
     }
     // Nor is a wire a surface between the two: a return of a confirmed voxel whose returns lie on
     // a line supports only a point on that line, within the tube of R6 along a wire. Below a
     // conductor seen from above the conductor's returns are what the disc reaches; along a ring,
     // the conductor's crossing of the ring beside a particle.
-    if (!(bridged || edge) || offWire (id, j, qw))
+    if (!(bridged || edge))
+      return false;
+    if (bridged && sensor_.rings)
+      vs = spinFrame (sv, qw);  // an edge-on candidate has it already
+    if (offWire (id, j, vs))
       return false;
     if (edge)
     {
