@@ -66,8 +66,8 @@ namespace arcfilter_apps
     auto &f = cfg.filter;
     app.add_option ("--filter", f.type, "Filter: ratf (range-aware temporal, see range_aware_temporal_filter.h), tprf (the paper's), lior, ror, dror (Charron 2018), dsor (Kurup 2021), none")
       ->check (CLI::IsMember ({"ratf", "tprf", "lior", "ror", "dror", "dsor", "none"}))->capture_default_str ();
-    app.add_option ("--ratf-without", lists.ratf_without, "ratf ablation: rules to switch off (support, persistence, confirmation, reach, map-support, map-shape, weak, ring-support, gap-support, track-support, mount-support)")
-      ->check (CLI::IsMember ({"support", "persistence", "confirmation", "free-space", "reach", "map-support", "map-shape", "weak", "ring-support", "gap-support", "track-support", "mount-support"}));
+    app.add_option ("--ratf-without", lists.ratf_without, "ratf ablation: rules to switch off (support, persistence, confirmation, reach, map-support, map-shape, weak, ring-support, gap-support, track-support, mount-support, shadow-support)")
+      ->check (CLI::IsMember ({"support", "persistence", "confirmation", "free-space", "reach", "map-support", "map-shape", "weak", "ring-support", "gap-support", "track-support", "mount-support", "shadow-support"}));
     app.add_option ("--ratf-with", lists.ratf_with, "ratf: opt-in rules to switch on (free-space: R4, the veto from past scans' rays; off by default, see docs/filters.md)")
       ->check (CLI::IsMember ({"free-space"}));
     app.add_option ("--ratf-k", f.ratf_k, "ratf: other points of the same scan needed within R(rho)")->check (CLI::Range (1, 100))->capture_default_str ();
@@ -142,6 +142,7 @@ namespace arcfilter_apps
       if (w == "gap-support") f.ratf_gap_support = false;
       if (w == "track-support") f.ratf_track_support = false;
       if (w == "mount-support") f.ratf_mount_support = false;
+      if (w == "shadow-support") f.ratf_shadow_support = false;
     }
     for (const auto &w : lists.ratf_with)
     {

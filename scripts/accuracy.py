@@ -155,9 +155,10 @@ FILTERS = {
     'ratf-R9': ['--filter', 'ratf', '--ratf-without', 'gap-support'],
     'ratf-R10': ['--filter', 'ratf', '--ratf-without', 'track-support'],
     'ratf-R11': ['--filter', 'ratf', '--ratf-without', 'mount-support'],
+    'ratf-R12': ['--filter', 'ratf', '--ratf-without', 'shadow-support'],
 }
 # One rule changed at a time: the default's rules switched off, the opt-in R4 switched on.
-ABLATIONS = ['ratf-R1', 'ratf-R2', 'ratf-R3', 'ratf+R4', 'ratf-R5', 'ratf-R6', 'ratf-R6shape', 'ratf-R7', 'ratf-R8', 'ratf-R9', 'ratf-R10', 'ratf-R11']
+ABLATIONS = ['ratf-R1', 'ratf-R2', 'ratf-R3', 'ratf+R4', 'ratf-R5', 'ratf-R6', 'ratf-R6shape', 'ratf-R7', 'ratf-R8', 'ratf-R9', 'ratf-R10', 'ratf-R11', 'ratf-R12']
 
 
 def filter_and_score(build, raw, work, name, extra=()):

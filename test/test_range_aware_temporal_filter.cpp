@@ -1030,6 +1030,69 @@ TEST (RangeAwareTemporalFilter, R9TakesNoSupportFromAWireCrossingSeenInTheScanFo
   EXPECT_EQ (g.getLastReasons ()[11], Filter::AcrossGap);
 }
 
+TEST (RangeAwareTemporalFilter, R12KeepsAReturnSeenThroughAnOpeningOfConfirmedStructureNotOneInFreeAir)
+{
+  // VLP-16 rings (2 deg apart, dA 0.2 deg): a wall 10 m out on the rings at -2, 0 and 2 deg,
+  // azimuth 0-20, seen for 5 scans, so that R3 confirms it in the sixth. In that scan its middle
+  // ring misses some firings, and lone returns lie 3.6 deg or more apart (beyond R9's cone):
+  //   A az 2: 14 m, behind the wall, whose firings above and below at az 2 ended on it: kept;
+  //   F az 8: 7 m, in front of the wall: removed;
+  //   O az 14: 14 m, behind the wall where the ring below missed too: removed;
+  //   E az 20.4: 14 m, two steps past the wall's end, so the firings above and below at its
+  //     azimuth found nothing (R8's column, 0.6 deg, would reach the wall's last ones): removed;
+  //   S az 30: 14 m, no wall: removed.
+  auto wallScan = [] (bool last) {
+    Cloud c;
+    for (double el : {-2.0, 0.0, 2.0})
+      for (int k = 0; k <= 100; ++k)
+      {
+        const double az = 0.2 * k;
+        const bool gap = last && el == 0.0 && (k == 10 || k == 40 || k == 70);
+        if (!gap && !(last && el == -2.0 && k == 70))
+          c.push_back (spherical<pcl::PointXYZ> (10.0, az, el));
+      }
+    return c;
+  };
+  Cloud last = wallScan (true);
+  const int A = int (last.size ());
+  last.push_back (spherical<pcl::PointXYZ> (14.0, 2.0, 0.0));
+  last.push_back (spherical<pcl::PointXYZ> (7.0, 8.0, 0.0));
+  last.push_back (spherical<pcl::PointXYZ> (14.0, 14.0, 0.0));
+  last.push_back (spherical<pcl::PointXYZ> (14.0, 20.4, 0.0));
+  last.push_back (spherical<pcl::PointXYZ> (14.0, 30.0, 0.0));
+  for (bool on : {true, false})
+  {
+    Filter f;
+    f.setShadowSupport (on);
+    EXPECT_TRUE (f.getShadowSupport () == on);
+    for (int s = 0; s < 5; ++s)
+      step (f, wallScan (false));
+    const auto kept = step (f, last);
+    EXPECT_EQ (f.getLastReasons ()[0], Filter::Confirmed);
+    EXPECT_EQ (f.getLastReasons ()[A], on ? Filter::Shadowed : Filter::Unsupported);
+    EXPECT_EQ (has (kept, A), on);
+    for (int i = A + 1; i < A + 5; ++i)
+    {
+      EXPECT_EQ (f.getLastReasons ()[i], Filter::Unsupported) << i - A;
+      EXPECT_FALSE (has (kept, i)) << i - A;
+    }
+  }
+  // The same wall seen once is not yet structure older than an arc: no shadow.
+  Filter g;
+  step (g, last);
+  EXPECT_EQ (g.getLastReasons ()[0], Filter::Supported);
+  EXPECT_EQ (g.getLastReasons ()[A], Filter::Unsupported);
+  // Nor does a ring-less pattern have firings above and below.
+  Filter h;
+  Filter::Sensor ringless = h.getSensor ();
+  ringless.rings = false;
+  h.setSensor (ringless);
+  for (int s = 0; s < 5; ++s)
+    step (h, wallScan (false));
+  step (h, last);
+  EXPECT_NE (h.getLastReasons ()[A], Filter::Shadowed);
+}
+
 TEST (RangeAwareTemporalFilter, R10KeepsAReturnThatContinuesATrackOfLoneReturns)
 {
   // Four lone returns per scan, 10-25 m away, far apart from each other, seen in scans 0, 1, 2:

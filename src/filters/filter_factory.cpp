@@ -116,6 +116,7 @@ namespace arcfilter
       f->setGapSupport (c.ratf_gap_support);
       f->setTrackSupport (c.ratf_track_support);
       f->setMountSupport (c.ratf_mount_support);
+      f->setShadowSupport (c.ratf_shadow_support);
       f->setVoxelSize (c.ratf_voxel);
       if (c.ratf_weak_k < 1)
         throw std::invalid_argument ("--ratf-weak-k must be >= 1");

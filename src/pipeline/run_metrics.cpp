@@ -82,7 +82,8 @@ namespace arcfilter
                     {"R6_map_shape", c.ratf_map_shape},       {"R7_weak", c.ratf_weak},
                     {"R8_ring_support", c.ratf_ring_support}, {"R9_gap_support", c.ratf_gap_support},
                     {"R10_track_support", c.ratf_track_support},
-                    {"R11_mount_support", c.ratf_mount_support}};
+                    {"R11_mount_support", c.ratf_mount_support},
+                    {"R12_shadow_support", c.ratf_shadow_support}};
       f["k"] = c.ratf_k;
       f["support_kappa"] = c.ratf_support_kappa;
       f["tau_persist_s"] = c.ratf_tau_persist;

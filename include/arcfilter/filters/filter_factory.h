@@ -65,6 +65,7 @@ namespace arcfilter
     bool ratf_gap_support = true;          ///< R9 support across dropouts along the scan
     bool ratf_track_support = true;        ///< R10 a lone return that continues a track of lone returns
     bool ratf_mount_support = true;        ///< R11 a lone return where the sensor frame had one, the sensor having moved
+    bool ratf_shadow_support = true;       ///< R12 a return in the shadow of confirmed structure
     double ratf_reach_m = 40.0;            ///< D_reach, m (paper Sec. III-B: 39.71 m)
     int ratf_k = 1;                        ///< R1 other points of the same scan needed within R(rho)
     bool ratf_weak = true;                 ///< R7 weak returns need K_w neighbours (intensity inputs only)

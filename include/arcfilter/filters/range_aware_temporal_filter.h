@@ -12,6 +12,7 @@
 
 #include <arcfilter/filters/ratf/free_space.h>
 #include <arcfilter/filters/ratf/mount_store.h>
+#include <arcfilter/filters/ratf/shadow_index.h>
 #include <arcfilter/filters/ratf/track_store.h>
 #include <arcfilter/filters/ratf/voxel_map.h>
 #include <arcfilter/filters/voxel_grid_index.h>
@@ -57,6 +58,10 @@ namespace arcfilter
     *     return supports only a point on its line.
     *  R10 support along a track (setTrackSupport): see ratf::TrackStore.
     *  R11 support in the sensor frame (setMountSupport): see ratf::MountStore.
+    *  R12 support in a shadow (setShadowSupport): with rings, a return whose neighbouring rays,
+    *     the firings of the rings above and below at its azimuth, ended nearer on confirmed
+    *     structure: it was seen through an opening of that structure, not in the free air
+    *     where arc particles float.
     *
     * docs/filters.md gives the physical reason for each rule and its measured effect. Points with
     * a NaN/Inf coordinate are never kept. Decisions are deterministic.
@@ -142,6 +147,10 @@ namespace arcfilter
         * earlier scan had one, P scans or more before and within tau_forget, after the sensor moved. */
       void setMountSupport (bool on) { mount_support_ = on; }
       bool getMountSupport () const { return mount_support_; }
+      /** \brief R12 on/off (default on; acts only with rings): a return in the shadow of confirmed
+        * structure, which the firings of the rings above and below at its azimuth hit nearer. */
+      void setShadowSupport (bool on) { shadow_support_ = on; }
+      bool getShadowSupport () const { return shadow_support_; }
       /** \brief R7 on/off, I_weak in intensity units, the least K_w and R_ref in m (defaults on, 1, 3, 0;
         * R_ref = 0: the intensity is range-compensated and I_weak holds at every range).
         */
@@ -182,13 +191,13 @@ namespace arcfilter
 
       /** \brief Why the last call kept or removed each point (diagnostics, tests). */
       enum Reason : std::uint8_t { NonFinite = 0, Supported, Persistent, Confirmed, Vetoed, Revoked, Unsupported, BeyondReach, Adjacent, Weak,
-                                   AcrossRings, AcrossGap, AlongTrack, Mounted };
+                                   AcrossRings, AcrossGap, AlongTrack, Mounted, Shadowed };
       const std::vector<std::uint8_t> &getLastReasons () const { return reasons_; }
       /** \brief Whether a point with this reason is kept. */
       static bool keeps (std::uint8_t r)
       {
         return r == Supported || r == Persistent || r == Confirmed || r == BeyondReach || r == Adjacent || r == AcrossRings ||
-               r == AcrossGap || r == AlongTrack || r == Mounted;
+               r == AcrossGap || r == AlongTrack || r == Mounted || r == Shadowed;
       }
 
       /** \brief R4 counts for world point \a p against the stored past scans. */
@@ -300,6 +309,9 @@ namespace arcfilter
       /** R9: a neighbour within G azimuth steps of the ray, within R1's bound or, with rings, in R8's
           window seen edge-on; none from a wire for a point off it. */
       bool acrossGap (const ScanView &v, pcl::index_t index) const;
+      /** R12: the firings of the rings above and below at the return's azimuth ended in \a shadows_
+          (confirmed structure), nearer by more than 2 R(rho). */
+      bool inShadow (const ScanView &sv, pcl::index_t index) const;
       ratf::FreeSpaceVeto::Geometry freeSpaceGeometry () const;
       /** Fetch the voxel of the point a few places after todo[j] into the cache. */
       void prefetchVoxelAhead (const pcl::Indices &todo, const std::vector<std::uint64_t> &keys, std::size_t j) const;
@@ -329,6 +341,7 @@ namespace arcfilter
       bool track_support_ = true;
       double track_reach_ = 6.0;
       bool mount_support_ = true;
+      bool shadow_support_ = true;
       double reach_ = 40.0;
       bool weak_on_ = true, intensity_valid_ = true;
       float weak_intensity_ = 1.f;
@@ -341,6 +354,8 @@ namespace arcfilter
       ratf::FreeSpaceVeto free_space_veto_;  // R4
       ratf::TrackStore tracks_;         // R10
       ratf::MountStore mounts_;         // R11
+      ratf::ShadowIndex shadows_;       // R12, of the scan being judged
+      std::vector<pcl::index_t> lone_;  // R12's candidates: the returns no other rule keeps
       std::vector<std::uint8_t> reasons_;
       Prepared own_;  // when no prepared scan was given (keeps its allocations)
       std::shared_ptr<const Prepared> prepared_;

@@ -396,6 +396,30 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
   return (found >= k_ && level) || (edge_on >= k_ && (nearer || !(side_deeper[0] && side_deeper[1])));
 }
 
+template <typename PointT> bool
+arcfilter::RangeAwareTemporalFilter<PointT>::inShadow (const ScanView &sv, pcl::index_t index) const
+{
+  const Eigen::Vector3f pw = (*input_)[index].getVector3fMap ();
+  const double rho = (pw - sv.origin).norm (), nearer = rho - 2.0 * supportRadius (rho);
+  const Eigen::Vector3d u = spinFrame (sv, pw);
+  const double hu = std::hypot (u.x (), u.y ());
+  const double sin_el = ringWindow (sv, u).second;
+  bool side[2] = {false, false};
+  return shadows_.forEachAtAzimuth (u, [&] (const Eigen::Vector3f &f) {
+    const Eigen::Vector3d v = f.cast<double> ();
+    const double nv = v.norm ();
+    if (!(nv < nearer))
+      return false;
+    // The firing at the point's azimuth, within half a step, on an adjacent ring.
+    const double hv = std::hypot (v.x (), v.y ());
+    const double cross = u.x () * v.y () - u.y () * v.x (), dot = u.x () * v.x () + u.y () * v.y ();
+    if (!(dot > 0.0 && std::fabs (cross) <= sv.sin_half_az * hu * hv) || !inRingWindow (u, hu, rho, v, hv, sin_el, sv.sin_half_az))
+      return false;
+    side[elevationSine (u, hu, v, hv) > 0.0] = true;
+    return side[0] && side[1];
+  });
+}
+
 template <typename PointT> void
 arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
 {
@@ -463,6 +487,8 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
   // R3: a voxel whose first observation is P scans old and not forgotten.
   auto oldEnough = [&] (const ratf::VoxelMap::Voxel &v) { return v.seen && v.last + forget >= scan_ && scan_ >= v.first + P; };
   const pcl::Indices &todo = *indices_;
+  const bool shadow = shadow_support_ && sensor_.rings;
+  lone_.clear ();
   for (std::size_t j = 0; j < todo.size (); ++j)
   {
     prefetchVoxelAhead (todo, keys, j);
@@ -556,8 +582,35 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
       }
       if (reason == Unsupported && support == 2)
         reason = Weak;  // diagnostics: R1 alone would have kept it
+      if (reason == Unsupported && shadow)
+        lone_.push_back (index);
     }
     reasons_[index] = reason;
+  }
+
+  // R12 after every other decision of the scan: the structure that casts a shadow is what R2 and
+  // R3 kept, wherever in the scan it lies. An arc particle floats in free air and is seen against
+  // what lies behind it; the rays just beside it across rings go on past it. A return whose
+  // neighbouring rays on both sides ended nearer, on structure older than any arc, was seen
+  // through an opening of that structure (foliage, a fence, a window) narrower than two ring gaps.
+  if (!lone_.empty ())
+  {
+    shadows_.begin (sensor_.azimuth_step);
+    for (const auto index : lone_)
+      shadows_.want (sv.to_sensor * ((*input_)[index].getVector3fMap () - sv.origin));
+    const Eigen::Matrix3f &M = sv.to_sensor;
+    for (const auto index : todo)
+      if (index >= 0 && static_cast<std::size_t> (index) < n && (reasons_[index] == Persistent || reasons_[index] == Confirmed))
+      {
+        const PointT &q = (*input_)[index];
+        const float dx = q.x - sv.origin.x (), dy = q.y - sv.origin.y (), dz = q.z - sv.origin.z ();
+        shadows_.add (M (0, 0) * dx + M (0, 1) * dy + M (0, 2) * dz, M (1, 0) * dx + M (1, 1) * dy + M (1, 2) * dz,
+                      [&] { return M (2, 0) * dx + M (2, 1) * dy + M (2, 2) * dz; });
+      }
+    shadows_.commit ();
+    for (const auto index : lone_)
+      if (inShadow (sv, index))
+        reasons_[index] = Shadowed;
   }
 
   // Map update after all decisions of the scan (a scan never confirms its own voxels).
@@ -589,7 +642,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::applyFilter (pcl::Indices &indices)
         continue;
       const auto r = reasons_[index];
       if (r == Unsupported || r == Adjacent || r == Weak || r == AcrossRings || r == AcrossGap || r == AlongTrack ||
-          r == Mounted)
+          r == Mounted || r == Shadowed)
       {
         const Eigen::Vector3f q = (*input_)[index].getVector3fMap ();
         if (track_support_)
