@@ -88,14 +88,16 @@ arcfilter::RangeAwareTemporalFilter<PointT>::prepare (const PointCloud &cloud, P
   out.voxel = voxel_;
   out.support = support_;
   // The finite points of the whole scan: the support and the range image use all of them.
-  out.ids.clear ();
-  detail::reserveWithRoom (out.ids, n);
+  // Written by place, not pushed: a push per point is a call where the compiler does not inline it.
+  detail::resizeWithRoom (out.ids, n);
+  std::size_t m = 0;
   for (std::size_t i = 0; i < n; ++i)
   {
     const PointT &p = cloud[i];
     if (std::isfinite (p.x) && std::isfinite (p.y) && std::isfinite (p.z))
-      out.ids.push_back (static_cast<std::uint32_t> (i));
+      out.ids[m++] = static_cast<std::uint32_t> (i);
   }
+  out.ids.resize (m);
   detail::reserveWithRoom (out.keys, n);
   out.keys.assign (n, 0);
   for (const auto i : out.ids)
