@@ -1093,6 +1093,48 @@ TEST (RangeAwareTemporalFilter, R12KeepsAReturnSeenThroughAnOpeningOfConfirmedSt
   EXPECT_NE (h.getLastReasons ()[A], Filter::Shadowed);
 }
 
+TEST (RangeAwareTemporalFilter, R12ShadowIndexFindsEveryReturnWithinHalfAStepOfAnAzimuth)
+{
+  // Returns on a spiral around the spin axis, every 0.07 deg; the index is asked for a few
+  // azimuths (one at the 180 deg seam) and must visit every stored return within half an azimuth
+  // step of each by atan2, for the VLP-16's step and for steps no sensor has (NaN, 0, 10 turns).
+  for (const double step : {0.2 * kDeg, std::numeric_limits<double>::quiet_NaN (), 0.0, 20.0 * M_PI})
+  {
+    arcfilter::ratf::ShadowIndex index;
+    index.begin (step);
+    const std::vector<double> asked = {0.0, 37.3, 90.0, 179.95, -135.2};
+    for (const double a : asked)
+      index.want (Eigen::Vector3f (float (std::cos (a * kDeg)), float (std::sin (a * kDeg)), 0.f));
+    std::vector<Eigen::Vector3f> all;
+    for (int k = 0; k < 5143; ++k)
+    {
+      const double a = -180.0 + 0.07 * k, r = 5.0 + 0.01 * k;
+      all.emplace_back (float (r * std::cos (a * kDeg)), float (r * std::sin (a * kDeg)), float (0.001 * k));
+      index.add (all.back ().x (), all.back ().y (), [&] { return all.back ().z (); });
+    }
+    index.commit ();
+    const double half = std::isfinite (step) && step > 0.0 && step < M_PI ? 0.5 * step : 0.0;
+    for (const double a : asked)
+    {
+      const Eigen::Vector3d u (std::cos (a * kDeg), std::sin (a * kDeg), 0.0);
+      std::vector<Eigen::Vector3f> seen;
+      index.forEachAtAzimuth (u, [&] (const Eigen::Vector3f &v) { seen.push_back (v); return false; });
+      int expected = 0;
+      for (const auto &v : all)
+      {
+        const double d = std::remainder (std::atan2 (v.y (), v.x ()) - a * kDeg, 2.0 * M_PI);
+        if (std::fabs (d) > half)
+          continue;
+        ++expected;
+        EXPECT_TRUE (std::find (seen.begin (), seen.end (), v) != seen.end ()) << a << " " << step;
+      }
+      if (half > 0.0)
+        EXPECT_GE (expected, 1) << a;
+      EXPECT_LT (seen.size (), all.size () / 10 + 1 + (half > 0.0 ? 0 : all.size ())) << a << " " << step;
+    }
+  }
+}
+
 TEST (RangeAwareTemporalFilter, R10KeepsAReturnThatContinuesATrackOfLoneReturns)
 {
   // Four lone returns per scan, 10-25 m away, far apart from each other, seen in scans 0, 1, 2:

@@ -10,8 +10,10 @@ namespace arcfilter
     void
     ShadowIndex::begin (double azimuth_step)
     {
-      // At least 3 buckets (the search looks at one on each side) and at most 2^20.
-      const double n = std::clamp (std::floor (4.0 / std::max (azimuth_step, 1e-9)), 3.0, 1048576.0);
+      // At least 3 buckets (the search looks at one on each side) and at most 2^20, whatever the
+      // step (a NaN one included).
+      const double step = azimuth_step > 1e-6 ? azimuth_step : 1e-6;
+      const double n = std::clamp (std::floor (4.0 / step), 3.0, 1048576.0);
       per_unit_ = static_cast<float> (n / 4.0);
       start_.assign (static_cast<std::size_t> (n) + 1, 0);
       wanted_.assign (static_cast<std::size_t> (n), 0);
