@@ -1,6 +1,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <array>
 #include <cstdint>
 #include <memory>
@@ -302,6 +303,12 @@ namespace arcfilter
       /** R8's window at the elevation of \a u (spin frame): its gate (times rho) and the sine of
           its half-height. */
       std::pair<double, double> ringWindow (const ScanView &sv, const Eigen::Vector3d &u) const;
+      /** Whether \a v lies on \a u's side of the spin axis within azimuth \a sin_az (its sine) of
+          u (spin frame; h the horizontal norms). */
+      static bool inColumn (const Eigen::Vector3d &u, double hu, const Eigen::Vector3d &v, double hv, double sin_az)
+      {
+        return u.x () * v.x () + u.y () * v.y () > 0.0 && std::fabs (u.x () * v.y () - u.y () * v.x ()) <= sin_az * hu * hv;
+      }
       /** Whether \a v lies within the elevation window \a sin_el of \a u and, by \a sin_min or
           more, off u's elevation (spin frame; h the horizontal norms, nu the norm of u). */
       static bool inRingWindow (const Eigen::Vector3d &u, double hu, double nu, const Eigen::Vector3d &v, double hv,

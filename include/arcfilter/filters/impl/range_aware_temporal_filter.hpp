@@ -207,8 +207,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossRings (const ScanView &sv, pc
     // seen edge-on. A ring whose neighbour is far (a VLP-32C's lowest, 9.4 deg from the next) has
     // a gate of metres, which its own returns behind a particle would otherwise pass.
     const bool in_ring = inRingWindow (u, hu, nu, v, hv, sin_el, sv.sin_half_az);
-    const double cross = u.x () * v.y () - u.y () * v.x (), dot = u.x () * v.x () + u.y () * v.y ();
-    const bool in_column = dot > 0.0 && std::fabs (cross) <= sv.sin_az * hu * hv;
+    const bool in_column = inColumn (u, hu, v, hv, sv.sin_az);
     found += in_ring && in_column;
     if (in_ring && !in_column && side.n < side.at.size ())
       side.at[side.n++] = {v, j, elevationSine (u, hu, v, hv) > 0.0};
@@ -414,8 +413,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::inShadow (const ScanView &sv, pcl::
       return false;
     // The firing at the point's azimuth, within half a step, on an adjacent ring.
     const double hv = std::hypot (v.x (), v.y ());
-    const double cross = u.x () * v.y () - u.y () * v.x (), dot = u.x () * v.x () + u.y () * v.y ();
-    if (!(dot > 0.0 && std::fabs (cross) <= sv.sin_half_az * hu * hv) || !inRingWindow (u, hu, rho, v, hv, sin_el, sv.sin_half_az))
+    if (!inColumn (u, hu, v, hv, sv.sin_half_az) || !inRingWindow (u, hu, rho, v, hv, sin_el, sv.sin_half_az))
       return false;
     side[elevationSine (u, hu, v, hv) > 0.0] = true;
     return side[0] && side[1];

@@ -39,7 +39,6 @@ namespace arcfilter
         }
         /** \brief Make the returns added since begin() searchable. */
         void commit ();
-        bool empty () const { return sorted_.empty (); }
 
         /** \brief Call visit(v) for the stored returns whose azimuth is within half an azimuth step
           * of \a u's (and for some a little farther: the caller tests the exact bound), until
@@ -50,9 +49,9 @@ namespace arcfilter
           if (sorted_.empty ())
             return false;
           const std::size_t b = bucket (static_cast<float> (u.x ()), static_cast<float> (u.y ()));
-          const std::size_t n = start_.size () - 1;
+          const std::size_t n = wanted_.size ();  // 3 or more (begin)
           const std::size_t around[3] = {(b + n - 1) % n, b, (b + 1) % n};
-          for (std::size_t k = 0; k < (n >= 3 ? 3u : n); ++k)
+          for (std::size_t k = 0; k < 3; ++k)
             for (std::uint32_t i = start_[around[k]]; i < start_[around[k] + 1]; ++i)
               if (visit (sorted_[i]))
                 return true;
