@@ -59,6 +59,7 @@ add_library(arcfilter
   src/filters/ratf/track_store.cpp
   src/filters/ratf/mount_store.cpp
   src/filters/ratf/shadow_index.cpp
+  src/filters/ratf/disc_plane.cpp
   src/filters/temporal_probabilistic_radius_filter.cpp
   src/filters/scan_buffer.cpp
   src/filters/voxel_grid_index.cpp

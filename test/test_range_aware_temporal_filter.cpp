@@ -945,6 +945,40 @@ TEST (RangeAwareTemporalFilter, R9WithoutRingsTakesSupportFromBehindOnlyFromASur
   EXPECT_EQ (step (g, c), (pcl::Indices{0, 1, 2, 3, 4, 5, 6, 7}));
 }
 
+TEST (RangeAwareTemporalFilter, R9WithoutRingsTakesNoSupportFromTheSurfaceAParticleFloatsInFrontOf)
+{
+  // A pattern without rings, 0.6 deg between neighbouring returns (G = 8: a cone of 4.8 deg), over
+  // flat ground 10 m below the sensor: a 5 x 5 grid of ground returns 3 deg apart about azimuth 0,
+  // elevation -30 deg (0.9-1.1 m apart, beyond R1's R(rho) = 0.63 m at 20 m). Between the rays of
+  // the grid, at azimuth 1.5 deg and elevation -28.5 deg (ground 20.9 m out):
+  //   P a particle 1.6 m nearer than the ground, 0.76 m above it. The steeper rays of the disc end
+  //     nearer than P, within R9's bound of it, so the disc alone supports it; but it floats in
+  //     front of the plane of its supporters, 0.76 m off against their millimetres: removed;
+  //   G a ground return in the same place: on that plane, kept by R9.
+  const double h = 10.0;
+  auto ground = [&] (double az, double el) { return spherical<pcl::PointXYZ> (h / std::sin (-el * kDeg), az, el); };
+  Cloud grid;
+  for (int i = -2; i <= 2; ++i)
+    for (int j = -2; j <= 2; ++j)
+      grid.push_back (ground (3.0 * i, -30.0 + 3.0 * j));
+  const double az = 1.5, el = -28.5, rho = h / std::sin (-el * kDeg);
+  Filter::Sensor ringless;
+  ringless.azimuth_step = 0.6 * M_PI / 180.0;
+  ringless.rings = false;
+  auto probe = [&] (const pcl::PointXYZ &q) {
+    Filter f;
+    f.setSensor (ringless);
+    Cloud c = grid;
+    c.push_back (q);
+    step (f, c);
+    for (std::size_t i = 0; i < grid.size (); ++i)
+      EXPECT_TRUE (Filter::keeps (f.getLastReasons ()[i])) << i;
+    return f.getLastReasons ().back ();
+  };
+  EXPECT_EQ (probe (spherical<pcl::PointXYZ> (rho - 1.6, az, el)), Filter::Unsupported);
+  EXPECT_EQ (probe (ground (az, el)), Filter::AcrossGap);
+}
+
 TEST (RangeAwareTemporalFilter, R9TakesNoSupportFromAWireForAPointOffIt)
 {
   // A pattern without rings, 0.6 deg between neighbouring returns (G = 8: a cone of 4.8 deg), and a
@@ -954,15 +988,16 @@ TEST (RangeAwareTemporalFilter, R9TakesNoSupportFromAWireForAPointOffIt)
   //     ray is 3.2 deg from its own (kappa rho phi = 3.6 m at 21.6 m) and 1.4 m nearer the sensor:
   //     R9's bound holds, but a wire is not a surface reaching the particle: removed;
   //   A a return on the wire's line 1.6 m past its last return, (20, 2.5, 3): kept by R9.
-  // R(rho) = 0.68 m and R6's 1 m keep neither. A plane in the wire's place (a 4 x 4 patch in
-  // z = 3) is a surface and still supports P; so does the wire while its voxel is unconfirmed. With
-  // rings (2 deg apart, the same 0.6 deg along them) the wire supports P no more.
+  // R(rho) = 0.68 m and R6's 1 m keep neither. A rough patch in the wire's place (4 x 4, z = 3
+  // +- 0.3 m, as foliage) is a surface and still supports P, which lies within C sigma of its mean
+  // plane; so does the wire while its voxel is unconfirmed. With rings (2 deg apart, the same 0.6
+  // deg along them) the wire supports P no more.
   Cloud wire, patch;
   for (int i = 0; i < 5; ++i)
     wire.push_back (pcl::PointXYZ (20.f, 0.1f + 0.2f * i, 3.f));
   for (int i = 0; i < 4; ++i)
     for (int j = 0; j < 4; ++j)
-      patch.push_back (pcl::PointXYZ (19.6f + 0.2f * i, 0.1f + 0.2f * j, 3.f));
+      patch.push_back (pcl::PointXYZ (19.6f + 0.2f * i, 0.1f + 0.2f * j, (i + j) % 2 ? 3.3f : 2.7f));
   const pcl::PointXYZ particle (21.5f, 0.5f, 2.f), along (20.f, 2.5f, 3.f);
   Filter::Sensor ringless;
   ringless.azimuth_step = 0.6 * M_PI / 180.0;
@@ -1129,7 +1164,9 @@ TEST (RangeAwareTemporalFilter, R12ShadowIndexFindsEveryReturnWithinHalfAStepOfA
         EXPECT_TRUE (std::find (seen.begin (), seen.end (), v) != seen.end ()) << a << " " << step;
       }
       if (half > 0.0)
+      {
         EXPECT_GE (expected, 1) << a;
+      }
       EXPECT_LT (seen.size (), all.size () / 10 + 1 + (half > 0.0 ? 0 : all.size ())) << a << " " << step;
     }
   }

@@ -13,6 +13,7 @@
 
 #include <arcfilter/filters/ratf/free_space.h>
 #include <arcfilter/filters/ratf/mount_store.h>
+#include <arcfilter/filters/ratf/disc_plane.h>
 #include <arcfilter/filters/ratf/shadow_index.h>
 #include <arcfilter/filters/ratf/track_store.h>
 #include <arcfilter/filters/ratf/voxel_map.h>

@@ -329,6 +329,7 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
   // among the supporters. Along a ring the cone holds the ring's few returns, and the edge-on
   // form's two sides tell a particle from a surface.
   bool side_deeper[2] = {false, false}, nearer = false, level = sensor_.rings;
+  ratf::DiscPlane plane;
   const double level_depth = rho + 0.5 * supportRadius (rho);
   // A return in a confirmed voxel whose returns lie on a line supports only a point on that line,
   // and so does a wire's crossing of its ring seen in this scan (wireCrossing).
@@ -390,8 +391,17 @@ arcfilter::RangeAwareTemporalFilter<PointT>::acrossGap (const ScanView &sv, pcl:
     }
     ++found;
     level = level || v.norm () <= level_depth;
-    return found >= k_ && level;
+    if (sensor_.rings)
+      return found >= k_ && level;
+    plane.add ((qw - pw).template cast<double> ());
+    return false;
   });
+  // Without rings, the disc shows the surface behind a particle: a particle floats in front of
+  // the plane of its supporters, by more than their own spread off it (R6's C sigma) and half
+  // R(rho), where a return of that surface lies on it.
+  if (!sensor_.rings && found >= k_ && level &&
+      plane.inFront ((sv.origin - pw).template cast<double> (), shape_sigmas_, 0.5 * supportRadius (rho)))
+    return false;
   // A particle in front of a surface has the surface deeper on both sides of it along the ring;
   // a surface seen edge-on passes through the return (nearer on one side), or ends at it.
   return (found >= k_ && level) || (edge_on >= k_ && (nearer || !(side_deeper[0] && side_deeper[1])));
