@@ -8,8 +8,11 @@ ratf and DROR run on the geometry pcd_filter measures from the first scan. The r
 geometry given" passes --azimuth-resolution 0.2 --ring-spacing 2, the values ratf assumed before
 it measured them.
 
+A second set flies environments 1-3 with each sensor on seeds 61-64 (--seeds), on which no rule of
+ratf was tuned, and scores ratf with its defaults on every flight.
+
 Usage: python3 scripts/sensors.py [--build build] [--work /tmp/arcfilter-sensors] [--scans 400]
-           [--sensors ...] [--filters ...]
+           [--sensors ...] [--filters ...] [--seeds 61 62 63 64]
 Keeps every score in WORK/results.json (a rerun only adds what is missing); writes
 OUT/sensors.md and its rows of OUT/summary.md (OUT: docs/results).
 """
@@ -23,6 +26,7 @@ import time
 from accuracy import crop_dir, run
 from script_common import ROOT, git_commit, machine, write_summary
 
+ENVS = (1, 2, 3)
 SENSORS = ['vlp16', 'vlp32', 'hdl64', 'os1-64', 'os1-128', 'mid360', 'avia']
 FILTERS = {
     'ratf': ['--filter', 'ratf'],
@@ -34,6 +38,16 @@ FILTERS = {
 }
 
 
+def simulate(a, s, env, seed, raw):
+    if not os.path.isdir(raw):
+        run([os.path.join(a.build, 'apps', 'pcd_simulate'), '--sensor', s, '--env', str(env), '--seed', str(seed),
+             '--scans', str(a.scans), '--threads', '2', '-o', raw, '-q'])
+    crop = raw + '-50m'
+    if not os.path.isdir(crop):
+        crop_dir(raw, crop, 50.0)
+    return (('50', crop), ('full', raw))
+
+
 def score(build, raw, work, args):
     out = os.path.join(work, 'out')
     subprocess.run(['rm', '-rf', out])
@@ -43,7 +57,7 @@ def score(build, raw, work, args):
                          '--resolution', '1', '--json']))
     m = json.load(open(metrics))
     subprocess.run(['rm', '-rf', out])
-    return {'voxel': ev['voxel'], 'sensor_geometry': m.get('sensor_geometry'), 'filter': m['filter']}
+    return {'voxel': ev['voxel'], 'point': ev['point'], 'sensor_geometry': m.get('sensor_geometry'), 'filter': m['filter']}
 
 
 def main():
@@ -54,27 +68,29 @@ def main():
     ap.add_argument('--scans', type=int, default=400)
     ap.add_argument('--sensors', nargs='+', default=SENSORS)
     ap.add_argument('--filters', nargs='+', default=list(FILTERS))
+    ap.add_argument('--seeds', nargs='+', type=int, default=[61, 62, 63, 64])
     a = ap.parse_args()
     os.makedirs(a.work, exist_ok=True)
     resfile = os.path.join(a.work, 'results.json')
     res = json.load(open(resfile)) if os.path.exists(resfile) else {}
+    def add(k, d, args):
+        if k in res:
+            return
+        t = time.time()
+        res[k] = score(a.build, d, a.work, args)
+        sys.stderr.write('%s voxel F1 %.1f (%.0f s)\n' % (k, res[k]['voxel']['f1'], time.time() - t))
+        json.dump(res, open(resfile, 'w'), indent=1)
+
     for s in a.sensors:
-        raw = os.path.join(a.work, 'sim-%s-%d' % (s, a.scans))
-        if not os.path.isdir(raw):
-            run([os.path.join(a.build, 'apps', 'pcd_simulate'), '--sensor', s, '--env', '1', '--seed', '1',
-                 '--scans', str(a.scans), '--threads', '2', '-o', raw, '-q'])
-        crop = raw + '-50m'
-        if not os.path.isdir(crop):
-            crop_dir(raw, crop, 50.0)
-        for rng, d in (('50', crop), ('full', raw)):
+        for rng, d in simulate(a, s, 1, 1, os.path.join(a.work, 'sim-%s-%d' % (s, a.scans))):
             for f in a.filters:
-                k = '%s/%s/%s' % (s, rng, f)
-                if k in res:
-                    continue
-                t = time.time()
-                res[k] = score(a.build, d, a.work, FILTERS[f])
-                sys.stderr.write('%s voxel F1 %.1f (%.0f s)\n' % (k, res[k]['voxel']['f1'], time.time() - t))
-                json.dump(res, open(resfile, 'w'), indent=1)
+                add('%s/%s/%s' % (s, rng, f), d, FILTERS[f])
+    for s in a.sensors:
+        for env in ENVS:
+            for seed in a.seeds:
+                raw = os.path.join(a.work, 'sim-%s-e%d-s%d-%d' % (s, env, seed, a.scans))
+                for rng, d in simulate(a, s, env, seed, raw):
+                    add('%s/e%d-s%d/%s/ratf' % (s, env, seed, rng), d, FILTERS['ratf'])
     prov = {'command': 'python3 scripts/sensors.py ' + ' '.join(sys.argv[1:]), 'commit': git_commit(),
             'machine': machine(), 'date': time.strftime('%Y-%m-%d')}
     write_report(res, a, prov)
@@ -85,11 +101,56 @@ def manifest(a, s):
         return json.load(f)
 
 
+def seeds_text(seeds):
+    if len(seeds) > 2 and list(seeds) == list(range(seeds[0], seeds[0] + len(seeds))):
+        return '%d-%d' % (seeds[0], seeds[-1])
+    return ', '.join(str(x) for x in seeds)
+
+
+def envs_sum(res, a, s, envs, rng):
+    """Voxel TP/FN/FP summed over the flights of envs, and the largest share of real points removed."""
+    tp = fn = fp = 0
+    worst = 0.0
+    for env in envs:
+        for seed in a.seeds:
+            v = res.get('%s/e%d-s%d/%s/ratf' % (s, env, seed, rng))
+            if not v:
+                return None
+            tp += v['voxel']['tp']
+            fn += v['voxel']['fn']
+            fp += v['voxel']['fp']
+            p = v['point']
+            worst = max(worst, 100.0 * p['fp'] / max(1, p['fp'] + p['tn']))
+    return tp, fn, fp, 200.0 * tp / max(1, 2 * tp + fn + fp), worst
+
+
+def envs_tables(res, a):
+    seeds = seeds_text(a.seeds)
+    lines = ['### ratf on environments 1-3', '',
+             'ratf with its defaults on seeds %s of each environment (%d scans each, the sensor\'s usual mount); no '
+             'rule was tuned on these seeds. Each cell is voxel F1 %% (TP / FN / FP summed over the seeds: FN = '
+             'arc voxels kept, FP = real voxels lost).' % (seeds, a.scans), '']
+    for rng, where in (('50', 'returns within 50 m'), ('full', 'full range')):
+        lines += ['#### %s' % where[0].upper() + where[1:], '',
+                  '| sensor | env 1 | env 2 | env 3 | all | real points removed, most of one flight |',
+                  '|---|---|---|---|---|---|']
+        for s in a.sensors:
+            cells = []
+            for envs in [(e,) for e in ENVS] + [ENVS]:
+                t = envs_sum(res, a, s, envs, rng)
+                cells.append('%.1f (%d / %d / %d)' % (t[3], t[0], t[1], t[2]) if t else '')
+            t = envs_sum(res, a, s, ENVS, rng)
+            cells.append('%.4f %%' % t[4] if t else '')
+            lines.append('| %s | %s |' % (s, ' | '.join(cells)))
+        lines.append('')
+    return lines
+
+
 def write_report(res, a, prov):
     lines = ['# Every filter on every simulated sensor', '',
-             'Written by `%s` (method: [docs/accuracy.md](../accuracy.md)), commit %s, %s, on %s. One flight of '
-             'environment 1 per sensor (seed 1, %d scans at 10 Hz, the sensor\'s usual mount), voxel F1 %% at 1 m '
-             '(positive = arc); no sensor option given.' % (prov['command'].strip(), prov['commit'], prov['date'],
+             'Written by `%s` (method: [docs/accuracy.md](../accuracy.md)), commit %s, %s, on %s. Every filter on '
+             'one flight of environment 1 per sensor (seed 1, %d scans at 10 Hz, the sensor\'s usual mount), then '
+             'ratf on every environment; voxel F1 %% at 1 m (positive = arc); no sensor option given.' % (prov['command'].strip(), prov['commit'], prov['date'],
                                                             prov['machine'], a.scans), '']
     for rng, where in (('50', 'returns within 50 m'), ('full', 'full range')):
         lines += ['### Voxel F1 %%, %s' % where, '',
@@ -101,6 +162,7 @@ def write_report(res, a, prov):
                 cells.append('%.1f' % v['voxel']['f1'] if v else '')
             lines.append('| %s | %s |' % (f, ' | '.join(cells)))
         lines.append('')
+    lines += envs_tables(res, a)
     lines += ['### ratf at full range: real voxels lost and arc voxels removed', '',
               '| sensor | mount | points / scan | arc voxels | real voxels lost | arc voxels removed |',
               '|---|---|---|---|---|---|']
@@ -138,6 +200,13 @@ def write_report(res, a, prov):
             rows.append(('voxel F1 of ratf by simulated sensor, %s: %s' % (where, ' / '.join(s for s, _ in got)),
                          ' / '.join('%.1f %%' % v['voxel']['f1'] for _, v in got),
                          'env 1, seed 1, %d scans per sensor' % a.scans, '`python3 scripts/sensors.py`'))
+    for rng, where in (('50', 'within 50 m'), ('full', 'full range')):
+        got = [(s, envs_sum(res, a, s, ENVS, rng)) for s in a.sensors]
+        if all(t for _, t in got):
+            rows.append(('voxel F1 of ratf by simulated sensor, envs 1-3, %s: %s' % (where, ' / '.join(s for s, _ in got)),
+                         ' / '.join('%.1f %%' % t[3] for _, t in got),
+                         'envs 1-3, seeds %s, %d scans per flight' % (seeds_text(a.seeds), a.scans),
+                         '`python3 scripts/sensors.py`'))
     write_summary('sensors.py', rows)
 
 
