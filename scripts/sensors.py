@@ -195,12 +195,6 @@ def write_report(res, a, prov):
         f.write('\n'.join(lines) + '\n')
     rows = []
     for rng, where in (('50', 'within 50 m'), ('full', 'full range')):
-        got = [(s, res.get('%s/%s/ratf' % (s, rng))) for s in a.sensors]
-        if all(v for _, v in got):
-            rows.append(('voxel F1 of ratf by simulated sensor, %s: %s' % (where, ' / '.join(s for s, _ in got)),
-                         ' / '.join('%.1f %%' % v['voxel']['f1'] for _, v in got),
-                         'env 1, seed 1, %d scans per sensor' % a.scans, '`python3 scripts/sensors.py`'))
-    for rng, where in (('50', 'within 50 m'), ('full', 'full range')):
         got = [(s, envs_sum(res, a, s, ENVS, rng)) for s in a.sensors]
         if all(t for _, t in got):
             rows.append(('voxel F1 of ratf by simulated sensor, envs 1-3, %s: %s' % (where, ' / '.join(s for s, _ in got)),
