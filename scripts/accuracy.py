@@ -29,7 +29,7 @@ import subprocess
 import sys
 import time
 
-from script_common import ROOT, git_commit, machine, write_summary
+from script_common import ROOT, git_commit, machine, voxel_f1, write_summary
 
 TYPES = {('F', 4): 'f', ('F', 8): 'd', ('U', 1): 'B', ('U', 2): 'H', ('U', 4): 'I',
          ('I', 1): 'b', ('I', 2): 'h', ('I', 4): 'i'}
@@ -288,7 +288,7 @@ def summed(res, rng, env, seeds, f):
         if v:
             for q in c:
                 c[q] += v['voxel'][q]
-    return 200.0 * c['tp'] / max(1, 2 * c['tp'] + c['fn'] + c['fp'])
+    return voxel_f1(c['tp'], c['fn'], c['fp'])
 
 
 def summary_rows(res, a):
@@ -337,7 +337,7 @@ def report(res, a):
                 if n == 0:
                     cells.append('-')
                     continue
-                f1 = 200.0 * c['tp'] / max(1, 2 * c['tp'] + c['fn'] + c['fp'])
+                f1 = voxel_f1(c['tp'], c['fn'], c['fp'])
                 cells.append('%.1f (%d/%d/%d, %d seeds)' % (f1, c['tp'], c['fn'], c['fp'], n))
             if all(x == '-' for x in cells):
                 continue

@@ -18,6 +18,11 @@ def machine():
     return f"{os.cpu_count()} cores, {model}, {mem:.0f} GiB, {platform.platform()}"
 
 
+def voxel_f1(tp, fn, fp):
+    """Voxel F1 % of counts summed over flights (positive = arc: FN = arc voxels kept, FP = real lost)."""
+    return 200.0 * tp / max(1, 2 * tp + fn + fp)
+
+
 def write_report(path, lines):
     """Writes a report page (its lines) and prints it."""
     with open(path, "w") as f:

@@ -24,7 +24,7 @@ import sys
 import time
 
 from accuracy import crop_dir, run
-from script_common import ROOT, git_commit, machine, write_summary
+from script_common import ROOT, git_commit, machine, voxel_f1, write_summary
 
 ENVS = (1, 2, 3)
 SENSORS = ['vlp16', 'vlp32', 'hdl64', 'os1-64', 'os1-128', 'mid360', 'avia']
@@ -36,6 +36,10 @@ FILTERS = {
     'dsor': ['--filter', 'dsor'],
     'ror': ['--filter', 'ror'],
 }
+
+
+def env_key(s, env, seed, rng):
+    return '%s/e%d-s%d/%s/ratf' % (s, env, seed, rng)
 
 
 def simulate(a, s, env, seed, raw):
@@ -90,7 +94,7 @@ def main():
             for seed in a.seeds:
                 raw = os.path.join(a.work, 'sim-%s-e%d-s%d-%d' % (s, env, seed, a.scans))
                 for rng, d in simulate(a, s, env, seed, raw):
-                    add('%s/e%d-s%d/%s/ratf' % (s, env, seed, rng), d, FILTERS['ratf'])
+                    add(env_key(s, env, seed, rng), d, FILTERS['ratf'])
     prov = {'command': 'python3 scripts/sensors.py ' + ' '.join(sys.argv[1:]), 'commit': git_commit(),
             'machine': machine(), 'date': time.strftime('%Y-%m-%d')}
     write_report(res, a, prov)
@@ -113,7 +117,7 @@ def envs_sum(res, a, s, envs, rng):
     worst = 0.0
     for env in envs:
         for seed in a.seeds:
-            v = res.get('%s/e%d-s%d/%s/ratf' % (s, env, seed, rng))
+            v = res.get(env_key(s, env, seed, rng))
             if not v:
                 return None
             tp += v['voxel']['tp']
@@ -121,7 +125,7 @@ def envs_sum(res, a, s, envs, rng):
             fp += v['voxel']['fp']
             p = v['point']
             worst = max(worst, 100.0 * p['fp'] / max(1, p['fp'] + p['tn']))
-    return tp, fn, fp, 200.0 * tp / max(1, 2 * tp + fn + fp), worst
+    return tp, fn, fp, voxel_f1(tp, fn, fp), worst
 
 
 def envs_tables(res, a):
@@ -135,12 +139,9 @@ def envs_tables(res, a):
                   '| sensor | env 1 | env 2 | env 3 | all | real points removed, most of one flight |',
                   '|---|---|---|---|---|---|']
         for s in a.sensors:
-            cells = []
-            for envs in [(e,) for e in ENVS] + [ENVS]:
-                t = envs_sum(res, a, s, envs, rng)
-                cells.append('%.1f (%d / %d / %d)' % (t[3], t[0], t[1], t[2]) if t else '')
-            t = envs_sum(res, a, s, ENVS, rng)
-            cells.append('%.4f %%' % t[4] if t else '')
+            sums = [envs_sum(res, a, s, envs, rng) for envs in [(e,) for e in ENVS] + [ENVS]]
+            cells = ['%.1f (%d / %d / %d)' % (t[3], t[0], t[1], t[2]) if t else '' for t in sums]
+            cells.append('%.4f %%' % sums[-1][4] if sums[-1] else '')
             lines.append('| %s | %s |' % (s, ' | '.join(cells)))
         lines.append('')
     return lines

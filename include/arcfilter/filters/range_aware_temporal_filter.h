@@ -1,8 +1,8 @@
 #pragma once
 
 #include <algorithm>
-#include <cmath>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <utility>
@@ -11,9 +11,9 @@
 #include <Eigen/Geometry>
 #include <pcl/filters/filter_indices.h>
 
+#include <arcfilter/filters/ratf/disc_plane.h>
 #include <arcfilter/filters/ratf/free_space.h>
 #include <arcfilter/filters/ratf/mount_store.h>
-#include <arcfilter/filters/ratf/disc_plane.h>
 #include <arcfilter/filters/ratf/shadow_index.h>
 #include <arcfilter/filters/ratf/track_store.h>
 #include <arcfilter/filters/ratf/voxel_map.h>

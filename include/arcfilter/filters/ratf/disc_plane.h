@@ -21,8 +21,6 @@ namespace arcfilter
           sum_ += d;
           sum2_ += d * d.transpose ();
         }
-        /** \brief Number of supporters added. */
-        std::size_t size () const { return n_; }
         /** \brief The supporters span a plane (four or more, spread along its second axis by more
           * than \a sigmas times their spread off it), and the return lies on the side of it where
           * the sensor is, at \a to_sensor from the return, farther from it than \a sigmas times
